@@ -1,0 +1,10 @@
+"""reacher: Lötzsch (2017), deep RL for the continuous control of a robotic arm, reproduced.
+
+Importing the package registers its Gymnasium environments.
+"""
+
+from reacher.envs import PlanarReacherEnv, PlanarReacherVecEnv, register_environments
+
+register_environments()
+
+__all__ = ["PlanarReacherEnv", "PlanarReacherVecEnv"]

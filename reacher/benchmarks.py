@@ -1,0 +1,96 @@
+"""Throughput measurements shared by ``bench/`` and the notebooks: rates measured in one run."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+import torch
+
+from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv, sample_starts
+from reacher.envs.planar_rendering import FastRenderer, MatplotlibRenderer
+
+
+def measure_rate(call: Callable[[], object], work_per_call: int, seconds: float) -> float:
+    """Units of work per second of ``call`` (after one warm-up call), timed for about ``seconds``."""
+    call()
+    calls, start = 0, time.perf_counter()
+    while True:
+        call()
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls * work_per_call / elapsed
+
+
+def _single_env_rate(seconds: float, **kwargs) -> float:
+    env = PlanarReacherEnv(**kwargs)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(1000, 2)).astype(np.float32)
+    counter = iter(range(10**12))
+
+    def step() -> None:
+        _, _, terminated, truncated, _ = env.step(actions[next(counter) % 1000])
+        if terminated or truncated:
+            env.reset()
+
+    return measure_rate(step, 1, seconds)
+
+
+def _vec_env_rate(seconds: float, batch: int, **kwargs) -> float:
+    env = PlanarReacherVecEnv(batch, **kwargs)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(batch, 2)).astype(np.float32)
+    if env.device is not None:
+        actions = torch.as_tensor(actions, device=env.device)
+        if env.device.type == "cuda":  # time finished work, not queued kernels
+            return measure_rate(lambda: (env.step(actions), torch.cuda.synchronize()), batch, seconds)
+    return measure_rate(lambda: env.step(actions), batch, seconds)
+
+
+def _renderer_rate(renderer, seconds: float, batch: int) -> float:
+    angles, target = sample_starts([np.random.default_rng([1, i]) for i in range(batch)])
+    return measure_rate(lambda: renderer.render(angles, target), batch, seconds)
+
+
+def planar_throughput(seconds: float = 2.0, batch: int = 4096, device: torch.device | None = None) -> pd.DataFrame:
+    """Steps/s of the planar reacher, single and batched, and frames/s of both renderers.
+
+    Columns: ``what``, ``observation``, ``arms`` (environments stepped per call), ``rate``, ``unit``.
+    The matplotlib renderer draws one frame per call (that is how it works); the fast one a batch.
+    With ``device``, the batched environment is measured on torch tensors there too.
+    """
+    rows = [
+        ("PlanarReacherEnv", "state", 1, _single_env_rate(seconds, observation="state"), "steps/s"),
+        ("PlanarReacherEnv", "pixels (fast renderer)", 1, _single_env_rate(seconds, observation="pixels"), "steps/s"),
+        ("PlanarReacherEnv", "pixels (matplotlib renderer)", 1,
+         _single_env_rate(seconds, observation="pixels", renderer="matplotlib"), "steps/s"),
+        ("PlanarReacherVecEnv", "state", batch, _vec_env_rate(seconds, batch, observation="state"), "arm-steps/s"),
+        ("PlanarReacherVecEnv", "pixels", batch, _vec_env_rate(seconds, batch, observation="pixels"), "arm-steps/s"),
+    ]
+    if device is not None:
+        for observation in ("state", "pixels"):
+            rows.append((f"PlanarReacherVecEnv (torch, {device})", observation, batch,
+                         _vec_env_rate(seconds, batch, observation=observation, device=device), "arm-steps/s"))
+    render_batch = min(batch, 1024)  # past ~1000 frames a batch the fast renderer is no faster
+    for noise in (False, True):
+        label = "with noise" if noise else "no noise"
+        rows.append(("MatplotlibRenderer", label, 1, _renderer_rate(MatplotlibRenderer(64, noise), seconds, 1), "frames/s"))
+        rows.append(("FastRenderer", label, render_batch,
+                     _renderer_rate(FastRenderer(64, noise), seconds, render_batch), "frames/s"))
+    return pd.DataFrame(rows, columns=["what", "observation", "arms", "rate", "unit"])
+
+
+def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
+    """The ratios of a :func:`planar_throughput` table that the issue's targets are about."""
+    rate = lambda what, observation: float(table.query("what == @what and observation == @observation")["rate"].iloc[0])  # noqa: E731
+    rows = [
+        ("fast / matplotlib renderer, no noise", rate("FastRenderer", "no noise") / rate("MatplotlibRenderer", "no noise")),
+        ("fast / matplotlib renderer, with noise", rate("FastRenderer", "with noise") / rate("MatplotlibRenderer", "with noise")),
+        ("batched / single environment, state", rate("PlanarReacherVecEnv", "state") / rate("PlanarReacherEnv", "state")),
+        ("batched / single environment, pixels",
+         rate("PlanarReacherVecEnv", "pixels") / rate("PlanarReacherEnv", "pixels (fast renderer)")),
+    ]
+    return pd.DataFrame(rows, columns=["ratio", "value"])

@@ -1,0 +1,17 @@
+"""The reacher environments of thesis 5.1, registered with Gymnasium on ``import reacher``."""
+
+from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv
+
+__all__ = ["PlanarReacherEnv", "PlanarReacherVecEnv", "register_environments"]
+
+
+def register_environments() -> None:
+    """Register ``reacher/PlanarReacher-v0`` (idempotent)."""
+    import gymnasium
+
+    if "reacher/PlanarReacher-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="reacher/PlanarReacher-v0",
+            entry_point="reacher.envs.planar:PlanarReacherEnv",
+            vector_entry_point="reacher.envs.planar:PlanarReacherVecEnv",
+        )

@@ -1,0 +1,69 @@
+"""Figures: saving them under their thesis labels, and the environment figures of notebook 01."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Arc
+
+from reacher import paths
+from reacher.envs.planar import forward_kinematics
+
+FIGURE_MESSAGE = "saved figure: "
+"""Prefix of the line :func:`save_figure` prints; the notebook tests read it back."""
+
+
+def save_figure(figure: Figure, label: str) -> Path:
+    """Write ``figures/<label>.png`` (and a PDF beside it), print where, and return the PNG path."""
+    png = paths.figures_dir() / f"{label}.png"
+    figure.savefig(png, dpi=150, bbox_inches="tight")
+    figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight")
+    print(f"{FIGURE_MESSAGE}{png}")
+    return png
+
+
+def frame_strip(frames: np.ndarray, titles: list[str]) -> Figure:
+    """Frames (N, H, W) grey or (N, H, W, 3) colour side by side, pixels shown as they are."""
+    figure, axes = plt.subplots(1, len(frames), figsize=(2.0 * len(frames), 2.3))
+    for ax, frame, title in zip(np.atleast_1d(axes), frames, titles):
+        ax.imshow(frame, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
+        ax.set_title(title, fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    figure.tight_layout()
+    return figure
+
+
+def labelled_physical_states(frame: np.ndarray, angles: np.ndarray, target: np.ndarray) -> Figure:
+    """One planar frame (drawn over [-1, 1]²) with the four physical states marked and labelled."""
+    figure, ax = plt.subplots(figsize=(5, 5))
+    ax.imshow(frame, cmap="gray", vmin=0, vmax=255, extent=(-1, 1, -1, 1), interpolation="nearest")
+    elbow, gripper = forward_kinematics(angles)
+    shoulder, elbow_angle = angles
+    colour = "tab:orange"
+    # θ1 from the x axis to the first segment; θ2 from the first segment's extension to the second
+    ax.plot([0, 0.3], [0, 0], ls="--", color=colour, lw=1)
+    ax.add_patch(Arc((0, 0), 0.36, 0.36, theta1=min(0, math.degrees(shoulder)), theta2=max(0, math.degrees(shoulder)),
+                     color=colour, lw=1.5))
+    ax.annotate(r"$\theta_1$", xy=0.25 * np.array([math.cos(shoulder / 2), math.sin(shoulder / 2)]), color=colour, fontsize=14)
+    ext = elbow + 0.25 * np.array([math.cos(shoulder), math.sin(shoulder)])
+    ax.plot([elbow[0], ext[0]], [elbow[1], ext[1]], ls="--", color=colour, lw=1)
+    start, end = sorted((math.degrees(shoulder), math.degrees(shoulder + elbow_angle)))
+    ax.add_patch(Arc(tuple(elbow), 0.3, 0.3, theta1=start, theta2=end, color=colour, lw=1.5))
+    middle = shoulder + elbow_angle / 2
+    ax.annotate(r"$\theta_2$", xy=elbow + 0.2 * np.array([math.cos(middle), math.sin(middle)]), color=colour, fontsize=14)
+    ax.plot([target[0], target[0]], [-1, target[1]], ls=":", color="tab:cyan", lw=1)
+    ax.plot([-1, target[0]], [target[1], target[1]], ls=":", color="tab:cyan", lw=1)
+    ax.annotate(f"target ({target[0]:.2f}, {target[1]:.2f})", xy=target + np.array([0.06, 0.06]), color="tab:cyan", fontsize=11)
+    ax.annotate("gripper", xy=gripper + np.array([0.05, -0.1]), color="white", fontsize=10)
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(-1, 1)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(rf"$\theta_1/\pi$ = {shoulder / math.pi:.2f}, $\theta_2/\pi$ = {elbow_angle / math.pi:.2f}")
+    figure.tight_layout()
+    return figure

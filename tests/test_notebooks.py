@@ -1,0 +1,62 @@
+"""Every notebook, executed with papermill at the smoke profile, and the notebooks' committed form."""
+
+import json
+import re
+
+import nbformat
+import pytest
+from PIL import Image
+
+from reacher import paths
+from reacher.notebooks import notebook_paths, run_notebook
+from reacher.plots import FIGURE_MESSAGE
+
+NOTEBOOKS = notebook_paths()
+
+
+def stream_text(notebook) -> str:
+    return "".join(output.get("text", "") for cell in notebook.cells if cell.cell_type == "code"
+                   for output in cell.get("outputs", []) if output.get("output_type") == "stream")
+
+
+def test_there_are_notebooks():
+    assert [p.name for p in NOTEBOOKS][:1] == ["01_environments.ipynb"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, monkeypatch):
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))  # never overwrite the committed artefacts
+    executed = nbformat.read(run_notebook(path, tmp_path / path.name, profile="smoke"), as_version=4)
+    figures = re.findall(rf"{FIGURE_MESSAGE}(\S+\.png)", stream_text(executed))
+    assert figures, f"{path.name} reported no figure"
+    for figure in figures:
+        assert figure.startswith(str(tmp_path))
+        with Image.open(figure) as image:
+            assert image.format == "PNG" and min(image.size) >= 100
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_is_committed_without_outputs_and_has_a_parameters_cell(path):
+    notebook = json.loads(path.read_text())
+    code = [cell for cell in notebook["cells"] if cell["cell_type"] == "code"]
+    assert all(not cell.get("outputs") and cell.get("execution_count") is None for cell in code), \
+        f"{path.name} has outputs; clear them before committing"
+    tagged = [cell for cell in code if "parameters" in cell.get("metadata", {}).get("tags", [])]
+    assert len(tagged) == 1 and "profile = " in "".join(tagged[0]["source"])
+
+
+def test_unknown_parameter_or_profile_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"no parameter\(s\) \['episodes'\]"):
+        run_notebook("01", profile="smoke", episodes=3)
+    with pytest.raises(ValueError, match="unknown profile 'tiny'"):
+        run_notebook("01", profile="tiny")
+    with pytest.raises(ValueError, match="no notebook '99'"):
+        run_notebook("99")
+
+
+def test_paths_resolve_from_the_repository_root(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    assert (paths.ROOT / "pyproject.toml").exists()
+    assert paths.NOTEBOOKS == paths.ROOT / "notebooks"
+    monkeypatch.delenv("REACHER_OUTPUT", raising=False)
+    assert paths.output_root() == paths.ROOT

@@ -1,0 +1,35 @@
+import pytest
+
+from reacher.device import resolve_device
+from reacher.profiles import PROFILES, get_profile
+
+
+def test_profiles_grow_from_smoke_to_full():
+    smoke, quick, full = (PROFILES[n] for n in ("smoke", "quick", "full"))
+    assert smoke.reference_episodes < quick.reference_episodes <= full.reference_episodes
+    assert smoke.constant_action_grid < quick.constant_action_grid <= full.constant_action_grid
+
+
+def test_override_replaces_one_number():
+    profile = get_profile("quick", reference_episodes=7, seed=None)
+    assert profile.reference_episodes == 7 and profile.seed == PROFILES["quick"].seed
+    assert get_profile("smoke", throughput_seconds=1).throughput_seconds == 1.0
+
+
+@pytest.mark.parametrize("name, overrides, message", [
+    ("medium", {}, r"unknown profile 'medium'; expected one of \['full', 'quick', 'smoke'\]"),
+    ("quick", {"episodes": 3}, "unknown profile parameter 'episodes'; expected one of"),
+    ("quick", {"reference_episodes": "many"}, "reference_episodes='many' must be of type int"),
+    ("quick", {"reference_episodes": True}, "must be of type int"),
+    ("quick", {"reference_episodes": 0}, "must be positive"),
+])
+def test_bad_profile_or_override_is_a_clear_error(name, overrides, message):
+    with pytest.raises(ValueError, match=message):
+        get_profile(name, **overrides)
+
+
+def test_device_resolution():
+    assert resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type in ("cpu", "cuda")
+    with pytest.raises(ValueError, match="not a torch device"):
+        resolve_device("gpu0")
