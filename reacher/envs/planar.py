@@ -49,27 +49,36 @@ def array_module(array: Any) -> Any:
 
 
 def wrap_angle(angle: Any) -> Any:
-    """Angles wrapped into [-π, π)."""
+    """Angles wrapped into [-π, π), for angles less than a turn outside it (a 2° step never is).
+
+    Two selects instead of a floating-point remainder: this runs on every step of every arm.
+    """
     xp = array_module(angle)
-    return xp.remainder(angle + math.pi, 2 * math.pi) - math.pi
+    angle = xp.where(angle >= math.pi, angle - 2 * math.pi, angle)
+    return xp.where(angle < -math.pi, angle + 2 * math.pi, angle)
+
+
+def _gripper_xy(angles: Any) -> tuple[Any, Any, Any, Any]:
+    """(elbow x, elbow y, gripper x, gripper y) for joint angles (..., 2)."""
+    xp = array_module(angles)
+    shoulder, total = angles[..., 0], angles[..., 0] + angles[..., 1]
+    elbow_x, elbow_y = LINK_LENGTHS[0] * xp.cos(shoulder), LINK_LENGTHS[0] * xp.sin(shoulder)
+    return elbow_x, elbow_y, elbow_x + LINK_LENGTHS[1] * xp.cos(total), elbow_y + LINK_LENGTHS[1] * xp.sin(total)
 
 
 def forward_kinematics(angles: Any) -> tuple[Any, Any]:
     """Elbow and gripper positions (..., 2) for joint angles (..., 2): shoulder absolute, elbow relative."""
     xp = array_module(angles)
-    shoulder, elbow_angle = angles[..., 0], angles[..., 1]
-    total = shoulder + elbow_angle
-    elbow = xp.stack([LINK_LENGTHS[0] * xp.cos(shoulder), LINK_LENGTHS[0] * xp.sin(shoulder)], axis=-1)
-    gripper = elbow + xp.stack([LINK_LENGTHS[1] * xp.cos(total), LINK_LENGTHS[1] * xp.sin(total)], axis=-1)
-    return elbow, gripper
+    elbow_x, elbow_y, gripper_x, gripper_y = _gripper_xy(angles)
+    return xp.stack([elbow_x, elbow_y], axis=-1), xp.stack([gripper_x, gripper_y], axis=-1)
 
 
 def gripper_distance(angles: Any, target: Any) -> Any:
     """Euclidean distance between gripper and target."""
     xp = array_module(angles)
-    _, gripper = forward_kinematics(angles)
-    delta = gripper - target
-    return xp.sqrt(xp.sum(delta * delta, axis=-1))
+    _, _, gripper_x, gripper_y = _gripper_xy(angles)
+    dx, dy = gripper_x - target[..., 0], gripper_y - target[..., 1]
+    return xp.sqrt(dx * dx + dy * dy)  # not ** 2: numpy scalars would go through pow()
 
 
 def reach_reward(distance_before: Any, distance_after: Any) -> Any:
@@ -81,7 +90,11 @@ def reach_reward(distance_before: Any, distance_after: Any) -> Any:
 def state_observation(angles: Any, target: Any) -> Any:
     """The 4 physical states (..., 4) float32: θ_shoulder/π, θ_elbow/π, target x, target y."""
     xp = array_module(angles)
-    return xp.astype(xp.concat([angles / math.pi, target], axis=-1), xp.float32)
+    kwargs = {} if xp is np else {"device": angles.device}
+    observation = xp.empty(angles.shape[:-1] + (4,), dtype=xp.float32, **kwargs)
+    observation[..., :2] = angles * (1.0 / math.pi)
+    observation[..., 2:] = target
+    return observation
 
 
 def sample_starts(rngs: list[np.random.Generator]) -> tuple[np.ndarray, np.ndarray]:
@@ -293,7 +306,7 @@ class PlanarReacherVecEnv(VectorEnv):
         done = np.flatnonzero(self._to_numpy(terminated | truncated))
         if len(done):
             info["final_obs"] = observation
-            info["_final_obs"] = self._as_flags(np.isin(np.arange(self.num_envs), done))
+            info["_final_obs"] = terminated | truncated
             self._reset_envs(done)
             observation = self._patched(observation, done)
         return observation, reward, terminated, truncated, info
