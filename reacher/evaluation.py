@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from reacher.envs.planar import MAX_EPISODE_STEPS
+from reacher.envs.task import MAX_EPISODE_STEPS
 from reacher.policies import ConstantPolicy
 
 Policy = Callable[[Any], np.ndarray]

@@ -12,7 +12,8 @@ drawn again while it lies within the success distance of the start (an episode t
 before the first action measures nothing).
 
 The kinematics below are written once for numpy arrays and torch tensors (through the array
-API), so the single environment, the batched one and the renderers share them.
+API, see :mod:`reacher.envs.task`), so the single environment, the batched one and the
+renderers share them.
 """
 
 from __future__ import annotations
@@ -23,39 +24,24 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from array_api_compat import array_namespace
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+
+from reacher.envs.task import (
+    MAX_EPISODE_STEPS, array_module, check_action, check_options, point_in_disk, reach_reward, wrap_angle,
+)
 
 LINK_LENGTHS: tuple[float, float] = (0.45, 0.45)
 REACH: float = sum(LINK_LENGTHS)
 STEP_ANGLE: float = math.radians(2.0)
 """Rotation of a joint for an action component of 1."""
 SUCCESS_DISTANCE: float = 0.1
-MAX_EPISODE_STEPS: int = 1000
 MAX_DISTANCE_CHANGE: float = (LINK_LENGTHS[0] + 2 * LINK_LENGTHS[1]) * STEP_ANGLE
 """Bound on |d_old - d_new| in one step: the gripper moves at most (l1 + l2)·2° through the
 shoulder plus l2·2° through the elbow, and d changes by no more than the gripper moves."""
 IMAGE_SIZE: int = 64
-OBSERVATIONS = ("state", "pixels", "both")
-
-
-def array_module(array: Any) -> Any:
-    """The array-API namespace of ``array``: numpy itself (compliant since 2.0, and without the
-    wrapper's per-call cost on the hot path) or array_api_compat's wrapper of torch."""
-    return np if isinstance(array, np.ndarray | np.generic) else array_namespace(array)
-
-
-def wrap_angle(angle: Any) -> Any:
-    """Angles wrapped into [-π, π), for angles less than a turn outside it (a 2° step never is).
-
-    Two selects instead of a floating-point remainder: this runs on every step of every arm.
-    """
-    xp = array_module(angle)
-    angle = xp.where(angle >= math.pi, angle - 2 * math.pi, angle)
-    return xp.where(angle < -math.pi, angle + 2 * math.pi, angle)
 
 
 def _gripper_xy(angles: Any) -> tuple[Any, Any, Any, Any]:
@@ -81,12 +67,6 @@ def gripper_distance(angles: Any, target: Any) -> Any:
     return xp.sqrt(dx * dx + dy * dy)  # not ** 2: numpy scalars would go through pow()
 
 
-def reach_reward(distance_before: Any, distance_after: Any) -> Any:
-    """r = exp(-d_new) · (d_old - d_new), normalised into [-1, 1] by ``MAX_DISTANCE_CHANGE``."""
-    xp = array_module(distance_after)
-    return xp.exp(-distance_after) * (distance_before - distance_after) / MAX_DISTANCE_CHANGE
-
-
 def state_observation(angles: Any, target: Any) -> Any:
     """The 4 physical states (..., 4) float32: θ_shoulder/π, θ_elbow/π, target x, target y."""
     xp = array_module(angles)
@@ -100,35 +80,16 @@ def state_observation(angles: Any, target: Any) -> Any:
 def sample_starts(rngs: list[np.random.Generator]) -> tuple[np.ndarray, np.ndarray]:
     """Start angles uniform in [-π, π)² and a target uniform over the reachable disk, one per generator.
 
-    Each generator draws the angles, then (radius, direction) pairs until the target lies outside
-    the success distance, so its sequence of draws is the same whether it is sampled alone or in
+    Each generator draws the angles, then targets until one lies outside the success distance, so its sequence of draws is the same whether it is sampled alone or in
     a batch.
     """
     angles = np.array([rng.uniform(-math.pi, math.pi, size=2) for rng in rngs]).reshape(-1, 2)
     target = np.empty_like(angles)
     pending = np.arange(len(rngs))
     while len(pending):
-        draws = np.array([(rngs[i].uniform(), rngs[i].uniform(-math.pi, math.pi)) for i in pending])
-        radius = REACH * np.sqrt(draws[:, 0])
-        target[pending] = np.stack([radius * np.cos(draws[:, 1]), radius * np.sin(draws[:, 1])], axis=-1)
+        target[pending] = [point_in_disk(rngs[i], REACH) for i in pending]
         pending = pending[gripper_distance(angles[pending], target[pending]) < SUCCESS_DISTANCE]
     return angles, target
-
-
-def check_action(action: Any, shape: tuple[int, ...]) -> None:
-    """Raise ``ValueError`` unless ``action`` has ``shape`` and only finite numbers."""
-    if tuple(action.shape) != shape:
-        raise ValueError(f"action has shape {tuple(action.shape)}, expected {shape} (values in [-1, 1])")
-    xp = array_module(action)
-    if not bool(xp.all(xp.isfinite(action))):
-        raise ValueError(f"action contains NaN or infinite values: {action!r}; expected finite values in [-1, 1]")
-
-
-def _check_options(observation: str, max_episode_steps: int) -> None:
-    if observation not in OBSERVATIONS:
-        raise ValueError(f"observation={observation!r}; expected one of {OBSERVATIONS}")
-    if not (isinstance(max_episode_steps, int) and max_episode_steps > 0):
-        raise ValueError(f"max_episode_steps={max_episode_steps!r}; expected a positive int")
 
 
 def _observation_space(observation: str) -> spaces.Space:
@@ -166,9 +127,7 @@ class PlanarReacherEnv(gym.Env):
 
     def __init__(self, observation: str = "state", background_noise: bool = False, render_mode: str | None = None,
                  renderer: str = "fast", max_episode_steps: int = MAX_EPISODE_STEPS, render_size: int = 256) -> None:
-        _check_options(observation, max_episode_steps)
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r}; expected None or 'rgb_array'")
+        check_options(observation, max_episode_steps, render_mode)
         self.observation = observation
         self.background_noise = background_noise
         self.render_mode = render_mode
@@ -208,7 +167,7 @@ class PlanarReacherEnv(gym.Env):
         self._steps += 1
         distance = gripper_distance(self._angles, self._target)
         success = bool(distance < SUCCESS_DISTANCE)
-        reward = float(reach_reward(distance_before, distance))
+        reward = float(reach_reward(distance_before, distance, MAX_DISTANCE_CHANGE))
         truncated = self._steps >= self.max_episode_steps and not success
         return self._observe(), reward, success, truncated, {"distance": float(distance), "is_success": success}
 
@@ -253,7 +212,7 @@ class PlanarReacherVecEnv(VectorEnv):
     def __init__(self, num_envs: int, observation: str = "state", background_noise: bool = False,
                  device: str | torch.device | None = None, dtype: torch.dtype = torch.float32,
                  max_episode_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None) -> None:
-        _check_options(observation, max_episode_steps)
+        check_options(observation, max_episode_steps, None)
         if not (isinstance(num_envs, int) and num_envs > 0):
             raise ValueError(f"num_envs={num_envs!r}; expected a positive int")
         if render_mode is not None:
@@ -268,9 +227,9 @@ class PlanarReacherVecEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._renderer = _make_renderer("fast", IMAGE_SIZE, background_noise, self.device) if observation != "state" else None
         if self.device is None:
-            self.xp, zeros = array_namespace(np.zeros(1)), lambda *s: np.zeros(s)  # noqa: E731
+            self.xp, zeros = np, lambda *s: np.zeros(s)  # noqa: E731
         else:
-            self.xp, zeros = array_namespace(torch.zeros(1)), lambda *s: torch.zeros(s, dtype=dtype, device=self.device)  # noqa: E731
+            self.xp, zeros = array_module(torch.zeros(1)), lambda *s: torch.zeros(s, dtype=dtype, device=self.device)  # noqa: E731
         self._angles, self._target = zeros(num_envs, 2), zeros(num_envs, 2)
         self._distance = zeros(num_envs)
         self._steps = np.zeros(num_envs, dtype=np.int64)
@@ -297,7 +256,7 @@ class PlanarReacherVecEnv(VectorEnv):
         self._angles = wrap_angle(self._angles + xp.clip(actions, -1.0, 1.0) * STEP_ANGLE)
         self._steps += 1
         distance = gripper_distance(self._angles, self._target)
-        reward = reach_reward(self._distance, distance)
+        reward = reach_reward(self._distance, distance, MAX_DISTANCE_CHANGE)
         self._distance = distance
         terminated = distance < SUCCESS_DISTANCE
         truncated = self._as_flags(self._steps >= self.max_episode_steps) & ~terminated

@@ -26,7 +26,8 @@ from matplotlib.markers import MarkerStyle
 from matplotlib.patches import Circle, Polygon
 from matplotlib.path import Path
 
-from reacher.envs.planar import LINK_LENGTHS, array_module, forward_kinematics
+from reacher.envs.planar import LINK_LENGTHS, forward_kinematics
+from reacher.envs.task import array_module
 
 BASE_SIZE = 64
 """Observation size; the sizes below are in pixels of an image of this size."""
