@@ -3,8 +3,8 @@
 Importing the package registers its Gymnasium environments.
 """
 
-from reacher.envs import PlanarReacherEnv, PlanarReacherVecEnv, register_environments
+from reacher.envs import DartReacherEnv, PlanarReacherEnv, PlanarReacherVecEnv, register_environments
 
 register_environments()
 
-__all__ = ["PlanarReacherEnv", "PlanarReacherVecEnv"]
+__all__ = ["DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv"]

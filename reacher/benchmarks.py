@@ -9,6 +9,8 @@ import numpy as np
 import pandas as pd
 import torch
 
+from reacher.envs.dart import DartReacherEnv
+from reacher.envs.dart_rendering import DartRenderer
 from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv, sample_starts
 from reacher.envs.planar_rendering import FastRenderer, MatplotlibRenderer
 
@@ -25,8 +27,8 @@ def measure_rate(call: Callable[[], object], work_per_call: int, seconds: float)
             return calls * work_per_call / elapsed
 
 
-def _single_env_rate(seconds: float, **kwargs) -> float:
-    env = PlanarReacherEnv(**kwargs)
+def _single_env_rate(seconds: float, env_class: type = PlanarReacherEnv, **kwargs) -> float:
+    env = env_class(**kwargs)
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(-1, 1, size=(1000, 2)).astype(np.float32)
     counter = iter(range(10**12))
@@ -80,6 +82,22 @@ def planar_throughput(seconds: float = 2.0, batch: int = 4096, device: torch.dev
         rows.append(("MatplotlibRenderer", label, 1, _renderer_rate(MatplotlibRenderer(64, noise), seconds, 1), "frames/s"))
         rows.append(("FastRenderer", label, render_batch,
                      _renderer_rate(FastRenderer(64, noise), seconds, render_batch), "frames/s"))
+    return pd.DataFrame(rows, columns=["what", "observation", "arms", "rate", "unit"])
+
+
+def dart_throughput(seconds: float = 2.0) -> pd.DataFrame:
+    """Steps/s of the Dart reacher with and without pixels, and frames/s of its renderer alone.
+
+    Same columns as :func:`planar_throughput`.
+    """
+    env = DartReacherEnv()
+    env.reset(seed=0)
+    rows = [
+        ("DartReacherEnv", "state", 1, _single_env_rate(seconds, DartReacherEnv, observation="state"), "steps/s"),
+        ("DartReacherEnv", "pixels", 1, _single_env_rate(seconds, DartReacherEnv, observation="pixels"), "steps/s"),
+        ("DartRenderer", "64×64", 1, measure_rate(DartRenderer(env.model.world, 64).render, 1, seconds), "frames/s"),
+        ("DartRenderer", "256×256", 1, measure_rate(DartRenderer(env.model.world, 256).render, 1, seconds), "frames/s"),
+    ]
     return pd.DataFrame(rows, columns=["what", "observation", "arms", "rate", "unit"])
 
 

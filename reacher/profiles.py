@@ -35,6 +35,8 @@ class Profile:
     """Number of arms in the batched environment when its throughput is measured."""
     renderer_agreement_states: int
     """Random states on which the matplotlib and the fast renderer are compared."""
+    dart_reference_episodes: int
+    """Episodes per reference policy on the Dart reacher (one DART world, so slower)."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -47,6 +49,7 @@ PROFILES: dict[str, Profile] = {
         throughput_seconds=0.2,
         throughput_batch=256,
         renderer_agreement_states=20,
+        dart_reference_episodes=4,
     ),
     "quick": Profile(
         name="quick",
@@ -57,6 +60,7 @@ PROFILES: dict[str, Profile] = {
         throughput_seconds=2.0,
         throughput_batch=4096,
         renderer_agreement_states=300,
+        dart_reference_episodes=200,
     ),
     "full": Profile(
         name="full",
@@ -67,6 +71,7 @@ PROFILES: dict[str, Profile] = {
         throughput_seconds=5.0,
         throughput_batch=4096,
         renderer_agreement_states=1000,
+        dart_reference_episodes=1000,
     ),
 }
 

@@ -1,12 +1,13 @@
 """The reacher environments of thesis 5.1, registered with Gymnasium on ``import reacher``."""
 
+from reacher.envs.dart import DartReacherEnv
 from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv
 
-__all__ = ["PlanarReacherEnv", "PlanarReacherVecEnv", "register_environments"]
+__all__ = ["DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv", "register_environments"]
 
 
 def register_environments() -> None:
-    """Register ``reacher/PlanarReacher-v0`` (idempotent)."""
+    """Register ``reacher/PlanarReacher-v0`` and ``reacher/DartReacher-v0`` (idempotent)."""
     import gymnasium
 
     if "reacher/PlanarReacher-v0" not in gymnasium.registry:
@@ -15,3 +16,5 @@ def register_environments() -> None:
             entry_point="reacher.envs.planar:PlanarReacherEnv",
             vector_entry_point="reacher.envs.planar:PlanarReacherVecEnv",
         )
+    if "reacher/DartReacher-v0" not in gymnasium.registry:
+        gymnasium.register(id="reacher/DartReacher-v0", entry_point="reacher.envs.dart:DartReacherEnv")

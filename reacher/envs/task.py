@@ -17,9 +17,10 @@ OBSERVATIONS = ("state", "pixels", "both")
 
 
 def array_module(array: Any) -> Any:
-    """The array-API namespace of ``array``: numpy itself (compliant since 2.0, and without the
-    wrapper's per-call cost on the hot path) or array_api_compat's wrapper of torch."""
-    return np if isinstance(array, np.ndarray | np.generic) else array_namespace(array)
+    """The array-API namespace of ``array``: numpy itself for numpy arrays and Python numbers
+    (compliant since numpy 2.0, and without the wrapper's per-call cost on the hot path), else
+    array_api_compat's wrapper (torch)."""
+    return np if isinstance(array, np.ndarray | np.generic | float | int) else array_namespace(array)
 
 
 def wrap_angle(angle: Any) -> Any:
