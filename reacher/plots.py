@@ -21,7 +21,7 @@ def save_figure(figure: Figure, label: str) -> Path:
     """Write ``figures/<label>.png`` (and a PDF beside it), print where, and return the PNG path."""
     png = paths.figures_dir() / f"{label}.png"
     figure.savefig(png, dpi=150, bbox_inches="tight")
-    figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight")
+    figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight", metadata={"CreationDate": None})  # reproducible bytes
     print(f"{FIGURE_MESSAGE}{png}")
     return png
 
