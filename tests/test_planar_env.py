@@ -216,7 +216,7 @@ def test_batched_torch_matches_numpy():
     n = 64
     actions = np.random.default_rng(2).uniform(-1, 1, size=(200, n, 2))
     a = PlanarReacherVecEnv(n, observation="both")
-    b = PlanarReacherVecEnv(n, observation="both", device="cpu", dtype=torch.float64)
+    b = PlanarReacherVecEnv(n, observation="both", device="cpu", dtype="float64")
     oa, _ = a.reset(seed=5)
     ob, _ = b.reset(seed=5)
     for step_actions in actions:

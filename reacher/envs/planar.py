@@ -21,14 +21,20 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from typing import TYPE_CHECKING
+
 import gymnasium as gym
 import numpy as np
-import torch
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+if TYPE_CHECKING:
+    import torch
+
+# torch is imported only where a device is given: processes that step numpy arms (the workers of
+# AsyncEnvironment and of the simulation server) then start without it.
 from reacher.envs.task import (
     MAX_EPISODE_STEPS, array_module, check_action, check_options, point_in_disk, reach_reward, wrap_angle,
 )
@@ -203,14 +209,14 @@ class PlanarReacherVecEnv(VectorEnv):
     :param observation: as for ``PlanarReacherEnv``
     :param background_noise: as for ``PlanarReacherEnv``
     :param device: ``None`` for numpy arrays, else a torch device
-    :param dtype: torch dtype of the state on ``device`` (default float32)
+    :param dtype: torch dtype (or its name) of the state on ``device``
     :param max_episode_steps: truncation limit
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int, observation: str = "state", background_noise: bool = False,
-                 device: str | torch.device | None = None, dtype: torch.dtype = torch.float32,
+                 device: str | torch.device | None = None, dtype: str | torch.dtype = "float32",
                  max_episode_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None) -> None:
         check_options(observation, max_episode_steps, None)
         if not (isinstance(num_envs, int) and num_envs > 0):
@@ -220,6 +226,10 @@ class PlanarReacherVecEnv(VectorEnv):
         self.num_envs = num_envs
         self.observation = observation
         self.max_episode_steps = max_episode_steps
+        if device is not None:
+            import torch
+
+            dtype = getattr(torch, dtype) if isinstance(dtype, str) else dtype
         self.device = None if device is None else torch.device(device)
         self.single_observation_space = _observation_space(observation)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -251,6 +261,8 @@ class PlanarReacherVecEnv(VectorEnv):
         if self.device is None:
             actions = np.asarray(actions, dtype=np.float64)
         else:
+            import torch
+
             actions = torch.as_tensor(actions, dtype=self._angles.dtype, device=self.device)
         check_action(actions, (self.num_envs, 2))
         self._angles = wrap_angle(self._angles + xp.clip(actions, -1.0, 1.0) * STEP_ANGLE)
@@ -272,7 +284,7 @@ class PlanarReacherVecEnv(VectorEnv):
 
     def _patched(self, observation: Any, indices: np.ndarray) -> Any:
         """A copy of ``observation`` with the rows ``indices`` observed anew (after their reset)."""
-        index = indices if self.device is None else torch.as_tensor(indices, device=self.device)
+        index = indices if self.device is None else self._to_device(indices)
         fresh = self._observe(index)
         if not isinstance(observation, dict):
             observation, fresh = {"obs": observation}, {"obs": fresh}
@@ -288,9 +300,8 @@ class PlanarReacherVecEnv(VectorEnv):
             return
         angles, target = sample_starts([self._rngs[i] for i in indices])
         if self.device is not None:
-            index = torch.as_tensor(indices, device=self.device)
-            angles = torch.as_tensor(angles, dtype=self._angles.dtype, device=self.device)
-            target = torch.as_tensor(target, dtype=self._angles.dtype, device=self.device)
+            index = self._to_device(indices)
+            angles, target = self._to_device(angles, self._angles.dtype), self._to_device(target, self._angles.dtype)
         else:
             index = indices
         self._angles[index] = angles
@@ -298,8 +309,13 @@ class PlanarReacherVecEnv(VectorEnv):
         self._distance[index] = gripper_distance(angles, target)
         self._steps[indices] = 0
 
+    def _to_device(self, array: np.ndarray, dtype: Any = None) -> Any:
+        import torch
+
+        return torch.as_tensor(array, dtype=dtype, device=self.device)
+
     def _as_flags(self, flags: np.ndarray) -> Any:
-        return flags if self.device is None else torch.as_tensor(flags, device=self.device)
+        return flags if self.device is None else self._to_device(flags)
 
     def _to_numpy(self, array: Any) -> np.ndarray:
         return array if self.device is None else array.cpu().numpy()

@@ -18,8 +18,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import torch
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.markers import MarkerStyle
@@ -28,6 +29,9 @@ from matplotlib.path import Path
 
 from reacher.envs.planar import LINK_LENGTHS, forward_kinematics
 from reacher.envs.task import array_module
+
+if TYPE_CHECKING:
+    import torch
 
 BASE_SIZE = 64
 """Observation size; the sizes below are in pixels of an image of this size."""
@@ -131,7 +135,11 @@ class FastRenderer:
 
     def __init__(self, size: int = BASE_SIZE, background_noise: bool = False, device: str | torch.device | None = None) -> None:
         self.size = size
-        self.device = None if device is None else torch.device(device)
+        if device is not None:
+            import torch  # only with a device (see reacher.envs.planar)
+
+            device = torch.device(device)
+        self.device = device
         scale = size / BASE_SIZE
         self._pixels_per_unit = size / 2.0
         self._half_width = LINE_WIDTH * scale / 2.0
@@ -159,6 +167,8 @@ class FastRenderer:
     def _asarray(self, array: np.ndarray, dtype: Any = np.float32) -> Any:
         if self.device is None:
             return np.asarray(array, dtype=dtype)
+        import torch
+
         return torch.as_tensor(array, dtype=getattr(torch, np.dtype(dtype).name), device=self.device)
 
     def render(self, angles: Any, target: Any) -> Any:
