@@ -4,7 +4,9 @@ Importing the package registers its Gymnasium environments.
 """
 
 from reacher.envs import DartReacherEnv, PlanarReacherEnv, PlanarReacherVecEnv, register_environments
+from reacher.parallel import AsyncEnvironment
+from reacher.remote import RemoteEnv
 
 register_environments()
 
-__all__ = ["DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv"]
+__all__ = ["AsyncEnvironment", "DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv", "RemoteEnv"]

@@ -1,0 +1,27 @@
+import time
+
+import psutil
+import pytest
+
+
+def live_children() -> list[psutil.Process]:
+    """Child processes of this test process, less multiprocessing's resource tracker."""
+    children = []
+    for child in psutil.Process().children(recursive=True):
+        try:
+            if child.status() != psutil.STATUS_ZOMBIE and "resource_tracker" not in " ".join(child.cmdline()):
+                children.append(child)
+        except psutil.NoSuchProcess:
+            pass
+    return children
+
+
+@pytest.fixture
+def no_orphans():
+    """Fails the test if it leaves child processes behind (after a few seconds of grace)."""
+    yield
+    deadline = time.monotonic() + 10
+    while live_children() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = live_children()
+    assert not left, f"orphaned processes: {[(p.pid, p.cmdline()) for p in left]}"
