@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+import gymnasium as gym
 import numpy as np
 import pandas as pd
 import torch
@@ -13,6 +14,8 @@ from reacher.envs.dart import DartReacherEnv
 from reacher.envs.dart_rendering import DartRenderer
 from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv, sample_starts
 from reacher.envs.planar_rendering import FastRenderer, MatplotlibRenderer
+from reacher.parallel import AsyncEnvironment, step_all
+from reacher.remote import RemoteEnv
 
 
 def measure_rate(call: Callable[[], object], work_per_call: int, seconds: float) -> float:
@@ -99,6 +102,41 @@ def dart_throughput(seconds: float = 2.0) -> pd.DataFrame:
         ("DartRenderer", "256×256", 1, measure_rate(DartRenderer(env.model.world, 256).render, 1, seconds), "frames/s"),
     ]
     return pd.DataFrame(rows, columns=["what", "observation", "arms", "rate", "unit"])
+
+
+def _rollout_rate(envs: list, seconds: float) -> float:
+    """Environment steps per second of ``envs`` stepped together with random actions."""
+    rng = np.random.default_rng(0)
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+
+    def step() -> None:
+        actions = rng.uniform(-1, 1, size=(len(envs), 2)).astype(np.float32)
+        for env, (_, _, terminated, truncated, _) in zip(envs, step_all(envs, list(actions))):
+            if terminated or truncated:
+                env.reset()
+
+    return measure_rate(step, len(envs), seconds)
+
+
+def parallel_throughput(env_id: str, env_kwargs: dict, counts: list[int], seconds: float,
+                        server_address: tuple[str, int]) -> pd.DataFrame:
+    """Steps/s of one local environment, and of N AsyncEnvironments and N server clients.
+
+    Columns: ``mode`` (local, AsyncEnvironment, server), ``N``, ``steps/s`` (all N together).
+    """
+    local = gym.make(env_id, **env_kwargs)
+    rows = [("local", 1, _rollout_rate([local], seconds))]
+    for count in counts:
+        for mode, make in (("AsyncEnvironment", lambda: AsyncEnvironment(env_id, **env_kwargs)),
+                           ("server", lambda: RemoteEnv(*server_address, env_id, **env_kwargs))):
+            envs = [make() for _ in range(count)]
+            try:
+                rows.append((mode, count, _rollout_rate(envs, seconds)))
+            finally:
+                for env in envs:
+                    env.close()
+    return pd.DataFrame(rows, columns=["mode", "N", "steps/s"])
 
 
 def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:

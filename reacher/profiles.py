@@ -38,6 +38,14 @@ class Profile:
     dart_reference_episodes: int
     """Episodes per reference policy on the Dart reacher (one DART world, so slower)."""
 
+    # Notebook 02 (thesis 5.2): parallel and remote simulation.
+    parallel_max_workers: int
+    """Largest N of AsyncEnvironments and server clients measured (N = 1, 2, 4, ... up to it)."""
+    parallel_seconds: float
+    """Wall time of each parallel throughput measurement."""
+    fork_parent_mib: int
+    """Size of the tensor the parent holds when fork and spawn children are compared."""
+
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
@@ -50,6 +58,9 @@ PROFILES: dict[str, Profile] = {
         throughput_batch=256,
         renderer_agreement_states=20,
         dart_reference_episodes=4,
+        parallel_max_workers=2,
+        parallel_seconds=0.2,
+        fork_parent_mib=64,
     ),
     "quick": Profile(
         name="quick",
@@ -61,6 +72,9 @@ PROFILES: dict[str, Profile] = {
         throughput_batch=4096,
         renderer_agreement_states=300,
         dart_reference_episodes=200,
+        parallel_max_workers=16,
+        parallel_seconds=2.0,
+        fork_parent_mib=1024,
     ),
     "full": Profile(
         name="full",
@@ -72,8 +86,93 @@ PROFILES: dict[str, Profile] = {
         throughput_batch=4096,
         renderer_agreement_states=1000,
         dart_reference_episodes=1000,
+        parallel_max_workers=16,
+        parallel_seconds=5.0,
+        fork_parent_mib=2048,
     ),
 }
+
+
+@dataclass(frozen=True)
+class Hyperparameters:
+    """Hyperparameters of the three DDPG variants (SPEC §3).
+
+    The first six are the thesis' tab:hyperparameters; the baseline's others follow keras-rl's
+    DDPGAgent, which the thesis used. Network sizes were only drawn in the thesis (the figures
+    are lost), so they are Lillicrap et al.'s (SPEC "Chosen").
+    """
+
+    tau: float = 0.001
+    """Update rate of the target networks."""
+    critic_learning_rate: float = 1e-4
+    actor_learning_rate: float = 1e-4
+    gamma: float = 0.97
+    """Discount factor."""
+    critic_l2: float = 0.02
+    """Weight penalty on the critic's weights into its output neuron."""
+    max_episode_steps: int = 1000
+    # the baseline (keras-rl semantics)
+    replay_size: int = 100_000
+    batch_size: int = 32
+    warmup_steps: int = 1000
+    """Steps before the first update of actor and critic."""
+    ou_theta: float = 0.15
+    ou_sigma: float = 0.3
+    ou_dt: float = 0.01
+    # networks
+    actor_hidden: tuple[int, ...] = (400, 300)
+    critic_hidden: tuple[int, ...] = (400, 300)
+    # the distributed and the asynchronous variant
+    workers: int = 16
+    update_every: int = 5
+    """Steps between updates of a worker, and the n of the asynchronous variant's n-step returns."""
+    exploration_scales: tuple[float, float] = (0.2, 1.0)
+    """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
+
+    def exploration_scale(self, worker: int) -> float:
+        low, high = self.exploration_scales
+        return low if self.workers == 1 else low + (high - low) * worker / (self.workers - 1)
+
+
+THESIS_HYPERPARAMETERS = {
+    "tau": "update rate for target networks τ",
+    "critic_learning_rate": "learning rate critic",
+    "actor_learning_rate": "learning rate actor",
+    "gamma": "discount factor γ",
+    "critic_l2": "weight penalty l2 (for critic weights to output neuron)",
+    "max_episode_steps": "maximum number of steps per episode",
+}
+"""tab:hyperparameters: field of :class:`Hyperparameters` → the thesis' wording."""
+
+
+def _replaced(config: Any, overrides: dict[str, Any], what: str) -> Any:
+    """``config`` (a frozen dataclass) with fields replaced, each checked for name, type and sign."""
+    fields = {f.name for f in dataclasses.fields(config) if f.name != "name"}
+    changes: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        if key not in fields:
+            raise ValueError(f"unknown {what} {key!r}; expected one of {sorted(fields)}")
+        current = getattr(config, key)
+        expected = type(current)
+        if expected is tuple and isinstance(value, list):
+            value = tuple(value)
+        # bool is an int in Python; refuse it where a number is meant, and accept ints for floats.
+        ok = isinstance(value, expected) and not (isinstance(value, bool) and expected is not bool)
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            value, ok = float(value), True
+        if not ok:
+            raise ValueError(f"{what} {key}={value!r} must be of type {expected.__name__}")
+        if expected in (int, float) and value <= 0 and key != "seed":
+            raise ValueError(f"{what} {key}={value!r} must be positive")
+        changes[key] = value
+    return dataclasses.replace(config, **changes)
+
+
+def get_hyperparameters(**overrides: Any) -> Hyperparameters:
+    """The thesis' hyperparameters with single values replaced (``ValueError`` names what is allowed)."""
+    return _replaced(Hyperparameters(), overrides, "hyperparameter")
 
 
 def get_profile(name: str, **overrides: Any) -> Profile:
@@ -83,22 +182,4 @@ def get_profile(name: str, **overrides: Any) -> Profile:
     """
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; expected one of {sorted(PROFILES)}")
-    profile = PROFILES[name]
-    fields = {f.name: f for f in dataclasses.fields(Profile) if f.name != "name"}
-    changes: dict[str, Any] = {}
-    for key, value in overrides.items():
-        if value is None:
-            continue
-        if key not in fields:
-            raise ValueError(f"unknown profile parameter {key!r}; expected one of {sorted(fields)}")
-        expected = type(getattr(profile, key))
-        # bool is an int in Python; refuse it where a number is meant, and accept ints for floats.
-        ok = isinstance(value, expected) and not (isinstance(value, bool) and expected is not bool)
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            value, ok = float(value), True
-        if not ok:
-            raise ValueError(f"profile parameter {key}={value!r} must be of type {expected.__name__}")
-        if expected in (int, float) and value <= 0 and key != "seed":
-            raise ValueError(f"profile parameter {key}={value!r} must be positive")
-        changes[key] = value
-    return dataclasses.replace(profile, **changes)
+    return _replaced(PROFILES[name], overrides, "profile parameter")

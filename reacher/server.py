@@ -293,6 +293,41 @@ class SimulationServer:
         return action
 
 
+class ServerProcess:
+    """``python -m reacher.server`` in a process of its own, on a free port of ``host``.
+
+    ``address`` is where it listens; ``stop()`` (or leaving a ``with`` block) ends it.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", *extra_args: str) -> None:
+        import subprocess
+        import sys
+
+        self.process = subprocess.Popen([sys.executable, "-m", "reacher.server", "--host", host, "--port", "0", *extra_args],
+                                        stdout=subprocess.PIPE, text=True)
+        line = self.process.stdout.readline()  # "simulation server listening on HOST:PORT"
+        if "listening on" not in line:
+            self.stop()
+            raise RuntimeError(f"the server process did not start: {line!r}")
+        address = line.rsplit(" ", 1)[1].strip()
+        self.address = (address.rsplit(":", 1)[0], int(address.rsplit(":", 1)[1]))
+
+    def stop(self) -> None:
+        self.process.terminate()
+        try:
+            self.process.wait(10)
+        except Exception:  # noqa: BLE001
+            self.process.kill()
+            self.process.wait()
+        self.process.stdout.close()
+
+    def __enter__(self) -> ServerProcess:
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.stop()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m reacher.server", description="The reacher simulation server.")
     parser.add_argument("--host", default="127.0.0.1")
