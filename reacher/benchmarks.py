@@ -139,6 +139,48 @@ def parallel_throughput(env_id: str, env_kwargs: dict, counts: list[int], second
     return pd.DataFrame(rows, columns=["mode", "N", "steps/s"])
 
 
+def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, float]:
+    """(steps/s over the whole call, start-up included; steps/s in steady state, from the run's
+    own episode records) of the distributed or asynchronous variant with ``workers`` workers."""
+    from reacher.training import train
+
+    start = time.perf_counter()
+    record = train(algorithm, env_id, steps=steps, seed=0, workers=workers, progress=False).record.sort_values("wall_time")
+    overall = steps / (time.perf_counter() - start)
+    span = max(record["wall_time"].iloc[-1] - record["wall_time"].iloc[0], 1e-9)
+    return overall, (record["step"].iloc[-1] - record["step"].iloc[0]) / span
+
+
+def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
+    """Environment steps/s and updates/s of the three variants and of SB3's DDPG, in one run.
+
+    The baseline and SB3 are timed after their warm-up, when every step carries an update. The
+    distributed and asynchronous variants run ``steps × workers`` steps and are timed over the
+    whole call and in steady state; their workers update once per ``update_every`` steps (or at
+    a terminal state), so their updates/s are at least steps/s ÷ ``update_every``.
+    """
+    from reacher.algorithms.ddpg import DDPG
+    from reacher.profiles import Hyperparameters
+    from reacher.sb3_baseline import sb3_ddpg
+
+    hp = Hyperparameters()
+    agent = DDPG(env_id, hp, seed=0)
+    agent.learn(hp.warmup_steps, progress=False)
+    start = time.perf_counter()
+    agent.learn(hp.warmup_steps + steps, progress=False)
+    ours = steps / (time.perf_counter() - start)
+    model = sb3_ddpg(env_id, hp, seed=0)
+    model.learn(hp.warmup_steps)
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    sb3 = steps / (time.perf_counter() - start)
+    rows = [("DDPG (ours)", 1, ours, ours, ours), ("DDPG (Stable-Baselines3)", 1, sb3, sb3, sb3)]
+    for name, algorithm in (("distributed DDPG", "distributed_ddpg"), ("asynchronous DDPG", "async_ddpg")):
+        overall, steady = parallel_training_rate(algorithm, max(steps * workers, 20 * hp.max_episode_steps), workers, env_id)
+        rows.append((name, workers, overall, steady, steady / hp.update_every))
+    return pd.DataFrame(rows, columns=["algorithm", "workers", "steps/s (whole run)", "steps/s (steady)", "updates/s"])
+
+
 def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
     """The ratios of a :func:`planar_throughput` table that the issue's targets are about."""
     rate = lambda what, observation: float(table.query("what == @what and observation == @observation")["rate"].iloc[0])  # noqa: E731

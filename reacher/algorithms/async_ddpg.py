@@ -1,0 +1,113 @@
+"""Asynchronous DDPG: lst:asyncDDPGHogwild, Hogwild! updates from thread-local copies.
+
+Each worker acts with its own copies θ'_μ, θ'_Q, collects up to 5 rewards, then computes the
+n-step returns of A3C bootstrapped from the target networks, accumulates the gradients of critic
+and actor with respect to its copies, applies them to the shared parameters without a lock,
+soft-updates the shared targets and synchronises its copies.
+
+Runs are seeded but not reproducible step for step: lock-free updates interleave as the
+operating system schedules the workers.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from reacher.algorithms.workers import SharedNetworks, WorkerContext, make_env, run_workers
+from reacher.models import soft_update
+from reacher.profiles import Hyperparameters
+
+
+def n_step_returns(rewards: torch.Tensor, bootstrap: float, gamma: float) -> torch.Tensor:
+    """R_i for i = t−1, …, t−n: R ← r_i + γR, starting from R = ``bootstrap`` (0 at a terminal state)."""
+    returns = torch.empty_like(rewards)
+    running = bootstrap
+    for i in range(len(rewards) - 1, -1, -1):
+        running = float(rewards[i]) + gamma * running
+        returns[i] = running
+    return returns
+
+
+def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer: torch.optim.Optimizer) -> None:
+    """Asynchronous (Hogwild!) update: the local gradients become the shared parameters' and the
+    shared optimiser steps, with no lock."""
+    for local_parameter, shared_parameter in zip(local.parameters(), shared.parameters()):
+        shared_parameter.grad = local_parameter.grad
+    optimizer.step()
+
+
+def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
+                      shared: SharedNetworks, counter: Any, total_steps: int, records: Any, wall_time: float) -> None:
+    """One actor thread of lst:asyncDDPGHogwild, line by line."""
+    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, total_steps, records)
+    actor, critic = copy.deepcopy(shared.actor), copy.deepcopy(shared.critic)  # θ'_μ, θ'_Q
+    buffer: list[tuple] = []
+    while not worker.done():                                                   # while T < T_max do
+        t = 0
+        state, _ = worker.env.reset()                                          # get state s_t
+        worker.noise.reset()
+        episode_return, terminal = 0.0, False
+        while True:                                                            # repeat
+            action = worker.act(actor, state)                                  # a_t = μ(s_t; θ'_μ) + ε𝒩
+            next_state, reward, terminal, truncated, _ = worker.env.step(action)   # r_{t+1}, s_{t+1}
+            buffer.append((state, action, reward))                             # store (s_t, a_t, r_{t+1})
+            t += 1                                                             # t = t + 1
+            step = worker.count_step()                                         # T = T + 1
+            state, episode_return = next_state, episode_return + float(reward)
+            end = terminal or truncated or step >= total_steps
+            if t % hp.update_every == 0 or end:
+                with torch.no_grad():                                          # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
+                    s_next = torch.as_tensor(next_state, dtype=torch.float32)
+                    bootstrap = 0.0 if terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
+                states, actions, rewards = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
+                returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
+                # accumulate dθ_Q ← ∇θ'_Q (R − Q(s_i, a_i; θ'_Q))² and dθ_μ ← ∇_a Q ∇θ'_μ μ over the buffer
+                actor.zero_grad(set_to_none=True)
+                critic.zero_grad(set_to_none=True)
+                critic_loss = ((returns - critic(states, actions)) ** 2).sum() \
+                    + hp.critic_l2 * critic.output.weight.pow(2).sum()
+                critic_loss.backward()
+                critic_gradients = [p.grad.clone() for p in critic.parameters()]
+                (-critic(states, actor(states)).sum()).backward()
+                for parameter, gradient in zip(critic.parameters(), critic_gradients):
+                    parameter.grad = gradient  # the actor's loss must not move the critic
+                _apply_gradients(critic, shared.critic, shared.critic_optimizer)   # asynchronous update of θ_Q
+                _apply_gradients(actor, shared.actor, shared.actor_optimizer)      # and of θ_μ
+                soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
+                soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+                actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
+                critic.load_state_dict(shared.critic.state_dict())
+                buffer.clear()                                                  # empty buffer
+            if end:                                                             # until t > 1000 or terminal
+                break
+        if terminal or truncated:
+            worker.report(terminal, episode_return, t, step, wall_time)
+
+
+class AsyncDDPG:
+    """Asynchronous DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
+
+    devices = ("cpu",)
+
+    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
+                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
+        if torch.device(device).type != "cpu":
+            raise ValueError(f"device={device!r}: the asynchronous DDPG's workers update shared CPU memory "
+                             f"lock-free, as the thesis' did (it ran reinforcement learning on CPUs only); "
+                             f"use device='cpu'")
+        self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
+        env = make_env(env_id, self.env_kwargs, hyperparameters)
+        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
+
+    def actor_cpu(self) -> torch.nn.Module:
+        return copy.deepcopy(self.networks.actor).eval()
+
+    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
+              checkpoint_every: float = 30.0) -> list[list]:
+        return run_workers("AsyncDDPG", async_ddpg_worker, self.networks, self.env_id, self.env_kwargs, self.hp,
+                           self.seed, total_steps, checkpoint, progress, checkpoint_every=checkpoint_every)

@@ -1,0 +1,168 @@
+"""DDPG, the thesis' baseline: lst:ddpg (Lillicrap et al. 2015) with keras-rl's semantics.
+
+keras-rl's DDPGAgent, which the thesis used: a replay memory of 100 000 transitions, minibatches
+of 32, no updates in the first 1000 steps, one update of critic and actor per step, the target
+networks soft-updated with τ after every update, Ornstein-Uhlenbeck noise reset at the start of
+each episode, MSE critic loss (plus the thesis' L2 penalty on the critic's output weights).
+
+Chosen (SPEC §3): reaching the target is terminal, the step limit is not (the target
+bootstraps there); the replay memory stores the noisy, clipped action.
+
+Seeded runs on the CPU are reproducible exactly, across interruptions too: checkpoints are
+written between episodes and hold the networks, optimisers, replay memory, noise and every
+random generator, the environment's included.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+import reacher  # noqa: F401  (registers the environments)
+from reacher.exploration import OrnsteinUhlenbeckNoise
+from reacher.models import Actor, Critic, soft_update
+from reacher.profiles import Hyperparameters
+from reacher.replay import ReplayBuffer
+from reacher.training import load_checkpoint, save_checkpoint
+
+
+class DDPG:
+    """The DDPG baseline on one environment.
+
+    :param env_id: a registered Gymnasium id with Box observations and actions
+    :param hyperparameters: :class:`reacher.profiles.Hyperparameters`
+    :param seed: seeds the networks, the replay sampling, the noise and the environment
+    :param device: torch device of networks and replay memory
+    :param env_kwargs: passed to ``gymnasium.make``
+    """
+
+    devices = ("cpu", "cuda")
+
+    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
+                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
+        hp = self.hp = hyperparameters
+        self.device, self.seed = torch.device(device), seed
+        self.env = gym.make(env_id, max_episode_steps=hp.max_episode_steps, **(env_kwargs or {})) \
+            if env_id.startswith("reacher/") else gym.make(env_id, **(env_kwargs or {}))
+        state_dim, action_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
+        self.action_low = self.env.action_space.low.astype(np.float64)
+        self.action_high = self.env.action_space.high.astype(np.float64)
+        torch.manual_seed(seed)
+        self.actor = Actor(state_dim, action_dim, hp.actor_hidden).to(self.device)
+        self.critic = Critic(state_dim, action_dim, hp.critic_hidden).to(self.device)
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.memory = ReplayBuffer(hp.replay_size, state_dim, action_dim, self.device, self.generator)
+        self.noise = OrnsteinUhlenbeckNoise(action_dim, hp.ou_theta, hp.ou_sigma, hp.ou_dt,
+                                            rng=np.random.default_rng([seed, 1]))
+        self.env.reset(seed=seed)  # seeds the environment's generator; episodes reset without a seed
+        self.env.action_space.seed(seed)
+        self.step = 0
+        self.records: list[list] = []
+        self.wall_time = 0.0
+
+    def actor_cpu(self) -> Actor:
+        return copy.deepcopy(self.actor).cpu().eval()
+
+    @torch.no_grad()
+    def act(self, state: np.ndarray, explore: bool = True) -> np.ndarray:
+        """μ(s) plus the exploration noise, clipped to [-1, 1] (the actor's own scale)."""
+        action = self.actor(torch.as_tensor(state, dtype=torch.float32, device=self.device)).cpu().numpy()
+        if explore:
+            action = action + self.noise.sample()
+        return np.clip(action, -1.0, 1.0)
+
+    def to_env_action(self, action: np.ndarray) -> np.ndarray:
+        return self.action_low + (action + 1.0) * 0.5 * (self.action_high - self.action_low)
+
+    def update(self, states, actions, rewards, next_states, terminals) -> tuple[float, float]:
+        """One update of critic, actor and targets on a minibatch (the body of lst:ddpg's loop)."""
+        hp = self.hp
+        with torch.no_grad():  # y_i = r_i + γ Q'(s_{i+1}, μ'(s_{i+1}))
+            targets = rewards + hp.gamma * (1.0 - terminals) * self.critic_target(next_states, self.actor_target(next_states))
+        # critic: minimise (1/N) Σ (y_i − Q(s_i, a_i))², plus L2 on the weights into the output neuron
+        critic_loss = torch.mean((targets - self.critic(states, actions)) ** 2) \
+            + hp.critic_l2 * self.critic.output.weight.pow(2).sum()
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        # actor: follow ∇_a Q(s, a)|a=μ(s) ∇_θ μ(s), i.e. minimise −Q(s, μ(s))
+        for parameter in self.critic.parameters():
+            parameter.requires_grad_(False)
+        actor_loss = -self.critic(states, self.actor(states)).mean()
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        for parameter in self.critic.parameters():
+            parameter.requires_grad_(True)
+        # targets: θ' ← τθ + (1 − τ)θ'
+        soft_update(self.critic_target, self.critic, hp.tau)
+        soft_update(self.actor_target, self.actor, hp.tau)
+        return float(critic_loss.detach()), float(actor_loss.detach())
+
+    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
+              checkpoint_every: float = 30.0) -> list[list]:
+        """Train until ``total_steps`` environment steps; returns one row per finished episode."""
+        saved = load_checkpoint(checkpoint)
+        if saved is not None:
+            self.load_state_dict(saved)
+        bar = tqdm(total=total_steps, initial=self.step, desc="DDPG", unit="step", disable=not progress)
+        last_save, started = time.monotonic(), time.monotonic() - self.wall_time
+        try:
+            while self.step < total_steps:
+                self.noise.reset()  # a new random process 𝒩 for each episode
+                state, _ = self.env.reset()
+                episode_return, length, terminated = 0.0, 0, False
+                while True:
+                    action = self.act(state)  # a_t = μ(s_t) + 𝒩_t
+                    next_state, reward, terminated, truncated, _ = self.env.step(self.to_env_action(action))
+                    self.memory.add(state, action, reward, next_state, terminated)
+                    self.step += 1
+                    if self.step > self.hp.warmup_steps:
+                        self.update(*self.memory.sample(self.hp.batch_size))
+                    state, episode_return, length = next_state, episode_return + float(reward), length + 1
+                    if terminated or truncated or self.step >= total_steps:
+                        break
+                bar.update(length)
+                self.wall_time = time.monotonic() - started
+                if terminated or truncated:
+                    self.records.append([len(self.records), bool(terminated), episode_return, length, self.step,
+                                         self.wall_time, 0])
+                    bar.set_postfix(success=f"{np.mean([r[1] for r in self.records[-25:]]):.2f}")
+                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every or self.step >= total_steps):
+                    save_checkpoint(checkpoint, self.state_dict())
+                    last_save = time.monotonic()
+        finally:
+            bar.close()
+        return self.records
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything a resumed run needs to go on exactly as if it had not stopped."""
+        modules = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
+        return {
+            **{name: getattr(self, name).state_dict() for name in modules},
+            "memory": self.memory.state_dict(), "generator": self.generator.get_state(),
+            "noise": (self.noise.state.copy(), self.noise.rng.bit_generator.state),
+            "env_rng": self.env.unwrapped.np_random.bit_generator.state,
+            "step": self.step, "records": self.records, "wall_time": self.wall_time, "hyperparameters": self.hp,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state["hyperparameters"] != self.hp:
+            raise ValueError(f"the checkpoint was written with {state['hyperparameters']}, not {self.hp}")
+        for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer"):
+            getattr(self, name).load_state_dict(state[name])
+        self.memory.load_state_dict(state["memory"])
+        self.generator.set_state(state["generator"])
+        self.noise.state[:], self.noise.rng.bit_generator.state = state["noise"][0], state["noise"][1]
+        self.env.unwrapped.np_random.bit_generator.state = state["env_rng"]
+        self.step, self.records, self.wall_time = state["step"], state["records"], state["wall_time"]

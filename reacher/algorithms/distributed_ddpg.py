@@ -1,0 +1,96 @@
+"""Distributed DDPG: lst:asyncDDPG, one worker process per environment, locked updates.
+
+Each worker stores (s, a, R) with the one-step target R computed from the target networks when
+the transition is collected; every 5 steps or at a terminal state it updates critic and actor on
+its small buffer while holding a lock, soft-updates the targets, and empties the buffer: a
+distributed replay memory rather than a fully asynchronous algorithm, as the thesis puts it.
+
+Runs are seeded but not reproducible step for step: the order in which workers take the lock
+depends on the operating system's scheduling.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from reacher.algorithms.workers import SharedNetworks, WorkerContext, make_env, run_workers
+from reacher.models import soft_update
+from reacher.profiles import Hyperparameters
+
+
+def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
+                            shared: SharedNetworks, counter: Any, total_steps: int, records: Any,
+                            wall_time: float, lock: Any) -> None:
+    """One actor thread of lst:asyncDDPG, line by line."""
+    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, total_steps, records)
+    actor, critic, actor_target, critic_target = shared.actor, shared.critic, shared.actor_target, shared.critic_target
+    buffer: list[tuple] = []
+    while not worker.done():                                                   # while T < T_max do
+        t = 0
+        state, _ = worker.env.reset()                                          # get state s_t
+        worker.noise.reset()
+        episode_return, terminal = 0.0, False
+        while True:                                                            # repeat
+            action = worker.act(actor, state)                                  # a_t = μ(s_t; θ_μ) + ε𝒩
+            next_state, reward, terminal, truncated, _ = worker.env.step(action)   # r_{t+1}, s_{t+1}
+            with torch.no_grad():                                              # R_t
+                s_next = torch.as_tensor(next_state, dtype=torch.float32)
+                bootstrap = 0.0 if terminal else float(critic_target(s_next, actor_target(s_next)))
+            buffer.append((state, action, reward + hp.gamma * bootstrap))      # store (s_t, a_t, R_t)
+            if t % hp.update_every == 0 or terminal:
+                states, actions, returns = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
+                with lock:
+                    # critic: Σ ∇_θQ (R_i − Q(s_i, a_i; θ_Q))², plus the L2 term on its output weights
+                    critic_loss = ((returns - critic(states, actions)) ** 2).sum() \
+                        + hp.critic_l2 * critic.output.weight.pow(2).sum()
+                    shared.critic_optimizer.zero_grad()
+                    critic_loss.backward()
+                    shared.critic_optimizer.step()
+                    # actor: Σ ∇_a Q(s_i, μ(s_i; θ_μ); θ_Q) ∇_θμ μ(s_i; θ_μ)
+                    actor_loss = -critic(states, actor(states)).sum()
+                    shared.actor_optimizer.zero_grad()
+                    actor_loss.backward()  # (the critic's gradients it leaves are zeroed before they are used)
+                    shared.actor_optimizer.step()
+                    soft_update(critic_target, critic, hp.tau)                 # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
+                    soft_update(actor_target, actor, hp.tau)                   # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+                buffer.clear()                                                 # empty buffer
+            t += 1                                                             # t = t + 1
+            step = worker.count_step()                                         # T = T + 1
+            state, episode_return = next_state, episode_return + float(reward)
+            if terminal or truncated or step >= total_steps:                   # until t > 1000 or terminal
+                break
+        if terminal or truncated:
+            worker.report(terminal, episode_return, t, step, wall_time)
+
+
+class DistributedDDPG:
+    """Distributed DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
+
+    devices = ("cpu",)
+
+    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
+                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
+        if torch.device(device).type != "cpu":
+            raise ValueError(f"device={device!r}: the distributed DDPG's workers update shared CPU memory, "
+                             f"as the thesis' did (it ran reinforcement learning on CPUs only); use device='cpu'")
+        self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
+        env = make_env(env_id, self.env_kwargs, hyperparameters)
+        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
+
+    def actor_cpu(self) -> torch.nn.Module:
+        import copy
+
+        return copy.deepcopy(self.networks.actor).eval()
+
+    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
+              checkpoint_every: float = 30.0) -> list[list]:
+        import torch.multiprocessing as mp
+
+        lock = mp.get_context("spawn").Lock()
+        return run_workers("DistributedDDPG", distributed_ddpg_worker, self.networks, self.env_id, self.env_kwargs,
+                           self.hp, self.seed, total_steps, checkpoint, progress, extra_args=(lock,),
+                           checkpoint_every=checkpoint_every)

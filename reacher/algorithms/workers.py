@@ -1,0 +1,196 @@
+"""What the distributed and the asynchronous DDPG share: parameters in shared memory, worker
+processes, and the parent that watches them, shows progress and writes checkpoints.
+
+Python threads do not run in parallel under the GIL, so the thesis' "threads" are processes here
+(``spawn``), whose networks, target networks and Adam moments live in shared memory, as in
+PyTorch's A3C examples. The global step counter T is a shared integer.
+"""
+
+from __future__ import annotations
+
+import copy
+import queue
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.multiprocessing as mp
+from torch import nn
+from tqdm.auto import tqdm
+
+from reacher.exploration import OrnsteinUhlenbeckNoise
+from reacher.models import Actor, Critic
+from reacher.profiles import Hyperparameters
+from reacher.training import load_checkpoint, save_checkpoint
+
+
+class SharedAdam(torch.optim.Adam):
+    """Adam whose moments and step counts live in shared memory, so that all workers' updates
+    move the same optimiser state (updated without a lock by Hogwild! workers)."""
+
+    def __init__(self, parameters: Any, lr: float) -> None:
+        super().__init__(parameters, lr=lr, foreach=False)
+        for group in self.param_groups:
+            for parameter in group["params"]:
+                state = self.state[parameter]
+                state["step"] = torch.zeros((), dtype=torch.float32).share_memory_()
+                state["exp_avg"] = torch.zeros_like(parameter, memory_format=torch.preserve_format).share_memory_()
+                state["exp_avg_sq"] = torch.zeros_like(parameter, memory_format=torch.preserve_format).share_memory_()
+
+    def load_shared(self, state_dict: dict) -> None:
+        """Copy a saved state into the shared tensors in place (``load_state_dict`` would replace them)."""
+        saved = state_dict["state"]
+        for index, parameter in enumerate(p for group in self.param_groups for p in group["params"]):
+            for key in ("step", "exp_avg", "exp_avg_sq"):
+                self.state[parameter][key].copy_(saved[index][key])
+
+
+class SharedNetworks:
+    """θ_μ, θ_Q, θ_μ⁻, θ_Q⁻ and their optimisers, in shared memory."""
+
+    def __init__(self, state_dim: int, action_dim: int, hp: Hyperparameters, seed: int) -> None:
+        torch.manual_seed(seed)
+        self.actor = Actor(state_dim, action_dim, hp.actor_hidden)
+        self.critic = Critic(state_dim, action_dim, hp.critic_hidden)
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        for network in (self.actor, self.critic, self.actor_target, self.critic_target):
+            network.share_memory()
+        self.actor_optimizer = SharedAdam(self.actor.parameters(), hp.actor_learning_rate)
+        self.critic_optimizer = SharedAdam(self.critic.parameters(), hp.critic_learning_rate)
+
+    def state_dict(self) -> dict[str, Any]:
+        names = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
+        return {name: copy.deepcopy(getattr(self, name).state_dict()) for name in names}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        with torch.no_grad():
+            for name in ("actor", "critic", "actor_target", "critic_target"):
+                for parameter, saved in zip(getattr(self, name).parameters(), state[name].values()):
+                    parameter.copy_(saved)
+        self.actor_optimizer.load_shared(state["actor_optimizer"])
+        self.critic_optimizer.load_shared(state["critic_optimizer"])
+
+
+def make_env(env_id: str, env_kwargs: dict, hp: Hyperparameters) -> gym.Env:
+    import reacher  # noqa: F401  (registers the environments in a fresh worker)
+
+    if env_id.startswith("reacher/"):
+        return gym.make(env_id, max_episode_steps=hp.max_episode_steps, **env_kwargs)
+    return gym.make(env_id, **env_kwargs)
+
+
+class WorkerContext:
+    """What a worker process needs: its environment, its noise 𝒩 and scale ε, and the counter T."""
+
+    def __init__(self, rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
+                 counter: Any, total_steps: int, records: Any) -> None:
+        torch.set_num_threads(1)  # many workers share the cores; one thread each
+        torch.manual_seed(seed * 1000 + rank)
+        self.rank, self.hp, self.counter, self.total_steps, self.records = rank, hp, counter, total_steps, records
+        self.env = make_env(env_id, env_kwargs, hp)
+        self.env.reset(seed=seed * 1000 + rank)
+        self.noise = OrnsteinUhlenbeckNoise(self.env.action_space.shape[0], hp.ou_theta, hp.ou_sigma, hp.ou_dt,
+                                            rng=np.random.default_rng([seed, rank, 1]))
+        self.epsilon = hp.exploration_scale(rank)
+        self.started = time.monotonic()
+
+    @torch.no_grad()
+    def act(self, actor: nn.Module, state: np.ndarray) -> np.ndarray:
+        """μ(s) + ε𝒩, clipped to the action space [-1, 1]."""
+        action = actor(torch.as_tensor(state, dtype=torch.float32)).numpy()
+        return np.clip(action + self.epsilon * self.noise.sample(), -1.0, 1.0)
+
+    def count_step(self) -> int:
+        with self.counter.get_lock():
+            self.counter.value += 1
+            return self.counter.value
+
+    def done(self) -> bool:
+        return self.counter.value >= self.total_steps
+
+    def report(self, success: bool, episode_return: float, length: int, step: int, wall_time_offset: float) -> None:
+        self.records.put([None, bool(success), float(episode_return), int(length), int(step),
+                          wall_time_offset + time.monotonic() - self.started, self.rank])
+
+
+def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: str, env_kwargs: dict,
+                hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
+                extra_args: tuple = (), checkpoint_every: float = 30.0) -> list[list]:
+    """Start ``hp.workers`` processes running ``worker``, watch them until T reaches
+    ``total_steps``, and return the episode records. Resumes from ``checkpoint`` if it exists.
+
+    A worker that dies stops the others and raises ``RuntimeError``; the checkpoint written before
+    keeps what was computed.
+    """
+    saved = load_checkpoint(checkpoint)
+    records: list[list] = []
+    start_step, wall_time = 0, 0.0
+    if saved is not None:
+        if saved["hyperparameters"] != hp:
+            raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
+        networks.load_state_dict(saved["networks"])
+        records, start_step, wall_time = saved["records"], saved["step"], saved["wall_time"]
+    context = mp.get_context("spawn")
+    counter = context.Value("q", start_step)
+    episodes = context.Queue()
+
+    def save() -> None:
+        if checkpoint is not None:
+            save_checkpoint(checkpoint, {"networks": networks.state_dict(), "records": records,
+                                         "step": min(counter.value, total_steps), "wall_time": elapsed(),
+                                         "hyperparameters": hp})
+
+    started = time.monotonic()
+    elapsed = lambda: wall_time + time.monotonic() - started  # noqa: E731
+    if start_step >= total_steps:
+        return records
+    processes = [context.Process(target=worker, name=f"{name}-worker-{rank}", daemon=True,
+                                 args=(rank, env_id, env_kwargs, hp, seed, networks, counter, total_steps, episodes,
+                                       wall_time, *extra_args))
+                 for rank in range(hp.workers)]
+    for process in processes:
+        process.start()
+    bar = tqdm(total=total_steps, initial=start_step, desc=name, unit="step", disable=not progress)
+    last_save = time.monotonic()
+
+    def drain(timeout: float) -> None:
+        try:
+            while True:
+                row = episodes.get(timeout=timeout)
+                row[0] = len(records)
+                records.append(row)
+                timeout = 0.0
+        except queue.Empty:
+            pass
+
+    try:
+        while any(p.is_alive() for p in processes):
+            drain(0.2)
+            bar.update(min(counter.value, total_steps) - bar.n)
+            if records:
+                bar.set_postfix(success=f"{np.mean([r[1] for r in records[-25:]]):.2f}")
+            failed = [p for p in processes if p.exitcode not in (None, 0)]
+            if failed:
+                save()
+                raise RuntimeError(f"{name}: worker {failed[0].name} died with exit code {failed[0].exitcode}; "
+                                   f"the last checkpoint keeps the run so far")
+            if time.monotonic() - last_save > checkpoint_every:
+                save()
+                last_save = time.monotonic()
+        drain(0.5)
+        save()
+    except KeyboardInterrupt:
+        save()
+        raise
+    finally:
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(5)
+        bar.close()
+        episodes.close()
+    return records

@@ -1,0 +1,104 @@
+"""Training entry point: checkpoints, resumption after a kill, dead workers, bad input."""
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import psutil
+import pytest
+import torch
+
+from reacher.training import load_checkpoint, train
+
+pytestmark = pytest.mark.usefixtures("no_orphans")
+SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: many checkpoint chances
+
+
+def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
+    """Start a training in another process and kill it (SIGKILL) once its checkpoint has ``min_step``."""
+    code = f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False)"
+    process = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline:
+            state = load_checkpoint(checkpoint) if checkpoint.exists() else None
+            if state is not None and state["step"] >= min_step:
+                break
+            assert process.poll() is None, "the training ended before it could be interrupted"
+            time.sleep(0.2)
+        else:
+            pytest.fail("no checkpoint appeared")
+    finally:
+        for child in psutil.Process(process.pid).children(recursive=True):
+            child.kill()
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+
+
+def test_killed_baseline_resumes_exactly_where_it_stopped(tmp_path):
+    checkpoint = tmp_path / "ddpg.pt"
+    reference = train("ddpg", steps=2500, seed=3, progress=False, **SHORT)
+    run_in_subprocess_until(checkpoint, "'ddpg', steps=2500, seed=3, max_episode_steps=100, warmup_steps=200", 1200)
+    interrupted_at = load_checkpoint(checkpoint)["step"]
+    assert 1200 <= interrupted_at < 2500
+    resumed = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, **SHORT)
+    columns = ["episode", "success", "return", "length", "step"]
+    assert resumed.record[columns].equals(reference.record[columns])
+    for a, b in zip(resumed.actor.parameters(), reference.actor.parameters()):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    start = time.monotonic()  # a finished run is not run again
+    again = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, **SHORT)
+    assert time.monotonic() - start < 10 and again.record[columns].equals(reference.record[columns])
+
+
+def test_killed_asynchronous_run_resumes_and_keeps_what_it_had(tmp_path):
+    checkpoint = tmp_path / "async.pt"
+    args = "'async_ddpg', steps=6000, seed=1, workers=2, max_episode_steps=100"
+    run_in_subprocess_until(checkpoint, args, 2000)
+    before = load_checkpoint(checkpoint)
+    result = train("async_ddpg", steps=6000, seed=1, workers=2, max_episode_steps=100, checkpoint=checkpoint,
+                   progress=False, checkpoint_every=0.5)
+    assert result.record["step"].max() >= 5900
+    kept = result.record.iloc[: len(before["records"])]
+    assert kept["step"].tolist() == [row[4] for row in before["records"]]
+    assert set(result.record["worker"]) == {0, 1}
+
+
+def test_a_dead_worker_is_a_clear_error_and_the_checkpoint_stays(tmp_path):
+    checkpoint = tmp_path / "dead.pt"
+
+    def kill_a_worker():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            workers = [c for c in psutil.Process().children() if "resource_tracker" not in " ".join(c.cmdline())]
+            if len(workers) >= 2 and checkpoint.exists():
+                workers[0].kill()
+                return
+            time.sleep(0.2)
+
+    killer = threading.Thread(target=kill_a_worker)
+    killer.start()
+    with pytest.raises(RuntimeError, match="died with exit code"):
+        train("async_ddpg", steps=10**7, seed=0, workers=2, checkpoint=checkpoint, checkpoint_every=0.2, progress=False)
+    killer.join()
+    assert load_checkpoint(checkpoint)["step"] > 0
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"algorithm": "ppo"}, "unknown algorithm 'ppo'"),
+    ({"algorithm": "ddpg", "steps": 0}, "steps=0"),
+    ({"algorithm": "ddpg", "learning_rate": 1.0}, "unknown hyperparameter 'learning_rate'"),
+    ({"algorithm": "async_ddpg", "device": "cuda:0"}, "device="),
+])
+def test_bad_training_arguments_are_clear_errors(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        train(progress=False, **kwargs)
+
+
+def test_seeded_baseline_is_reproducible():
+    a = train("ddpg", steps=600, seed=5, progress=False, **SHORT)
+    b = train("ddpg", steps=600, seed=5, progress=False, **SHORT)
+    np.testing.assert_array_equal(a.record["return"], b.record["return"])
