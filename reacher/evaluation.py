@@ -22,6 +22,7 @@ class Evaluation:
     successes: np.ndarray
     lengths: np.ndarray
     env_index: np.ndarray
+    returns: np.ndarray
 
     @property
     def episodes(self) -> int:
@@ -34,6 +35,10 @@ class Evaluation:
     @property
     def mean_steps(self) -> float:
         return float(np.mean(self.lengths))
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns))
 
 
 def evaluate_policy(policy: Policy, env_id: str = "reacher/PlanarReacher-v0", episodes: int = 100, seed: int = 0,
@@ -56,23 +61,26 @@ def evaluate_policy(policy: Policy, env_id: str = "reacher/PlanarReacher-v0", ep
     quota = np.array([episodes // n + (i < episodes % n) for i in range(n)])
     finished = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
-    successes, lengths, env_index = [], [], []
+    gains = np.zeros(n, dtype=np.float64)
+    successes, lengths, env_index, returns = [], [], [], []
     observation, _ = envs.reset(seed=seed)
     try:
         while (finished < quota).any():
-            observation, _, terminated, truncated, _ = envs.step(policy(observation))
+            observation, reward, terminated, truncated, _ = envs.step(policy(observation))
             terminated, truncated = np.asarray(terminated), np.asarray(truncated)
             steps += 1
+            gains += np.asarray(reward, dtype=np.float64)
             for i in np.flatnonzero(terminated | truncated):
                 if finished[i] < quota[i]:
                     successes.append(bool(terminated[i]))
                     lengths.append(int(steps[i]))
                     env_index.append(int(i))
+                    returns.append(float(gains[i]))
                     finished[i] += 1
-                steps[i] = 0
+                steps[i], gains[i] = 0, 0.0
     finally:
         envs.close()
-    return Evaluation(np.array(successes), np.array(lengths), np.array(env_index))
+    return Evaluation(np.array(successes), np.array(lengths), np.array(env_index), np.array(returns))
 
 
 def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: Any) -> tuple[np.ndarray, pd.DataFrame]:

@@ -116,6 +116,9 @@ class Hyperparameters:
     batch_size: int = 32
     warmup_steps: int = 1000
     """Steps before the first update of actor and critic."""
+    random_warmup: bool = False
+    """Act uniformly at random during the warm-up (SB3's ``learning_starts``) instead of with the
+    actor and its noise (keras-rl's, the thesis' baseline)."""
     ou_theta: float = 0.15
     ou_sigma: float = 0.3
     ou_dt: float = 0.01

@@ -63,22 +63,28 @@ def load_checkpoint(path: Path | None) -> dict[str, Any] | None:
 
 
 class ActorPolicy:
-    """The deterministic policy μ(s) of a trained actor, for :func:`evaluate_policy`."""
+    """The deterministic policy μ(s) of a trained actor, for :func:`evaluate_policy`; its outputs
+    in [-1, 1] are scaled onto ``[low, high]`` of the environment's actions."""
 
-    def __init__(self, actor: nn.Module, device: torch.device | str = "cpu") -> None:
+    def __init__(self, actor: nn.Module, device: torch.device | str = "cpu", low: Any = -1.0, high: Any = 1.0) -> None:
         self.device = torch.device(device)
         self.actor = actor.to(self.device).eval()
+        self.low, self.high = np.asarray(low, dtype=np.float32), np.asarray(high, dtype=np.float32)
 
     @torch.no_grad()
     def __call__(self, observation: Any) -> np.ndarray:
         state = torch.as_tensor(np.asarray(observation), dtype=torch.float32, device=self.device)
-        return self.actor(state).cpu().numpy()
+        return self.low + (self.actor(state).cpu().numpy() + 1.0) * 0.5 * (self.high - self.low)
 
 
 def evaluate_actor(actor: nn.Module, env_id: str = "reacher/PlanarReacher-v0", episodes: int = 100, seed: int = 10_000,
                    device: str = "cpu", **env_kwargs: Any) -> Evaluation:
     """Success and length of each of ``episodes`` test episodes of the deterministic policy."""
-    return evaluate_policy(ActorPolicy(actor, device), env_id, episodes=episodes, seed=seed, **env_kwargs)
+    import gymnasium as gym
+
+    space = gym.make(env_id, **env_kwargs).action_space
+    return evaluate_policy(ActorPolicy(actor, device, space.low, space.high), env_id, episodes=episodes, seed=seed,
+                           **env_kwargs)
 
 
 def success_rate(actor: nn.Module, env_id: str = "reacher/PlanarReacher-v0", episodes: int = 100, seed: int = 10_000,

@@ -74,7 +74,7 @@ def test_a_dead_worker_is_a_clear_error_and_the_checkpoint_stays(tmp_path):
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             workers = [c for c in psutil.Process().children() if "resource_tracker" not in " ".join(c.cmdline())]
-            if len(workers) >= 2 and checkpoint.exists():
+            if len(workers) >= 2 and checkpoint.exists() and load_checkpoint(checkpoint)["step"] > 500:
                 workers[0].kill()
                 return
             time.sleep(0.2)

@@ -76,6 +76,8 @@ class DDPG:
     @torch.no_grad()
     def act(self, state: np.ndarray, explore: bool = True) -> np.ndarray:
         """μ(s) plus the exploration noise, clipped to [-1, 1] (the actor's own scale)."""
+        if explore and self.hp.random_warmup and self.step < self.hp.warmup_steps:
+            return self.noise.rng.uniform(-1.0, 1.0, size=self.noise.size)
         action = self.actor(torch.as_tensor(state, dtype=torch.float32, device=self.device)).cpu().numpy()
         if explore:
             action = action + self.noise.sample()
