@@ -147,6 +147,8 @@ def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str
     start = time.perf_counter()
     record = train(algorithm, env_id, steps=steps, seed=0, workers=workers, progress=False).record.sort_values("wall_time")
     overall = steps / (time.perf_counter() - start)
+    if len(record) < 2 * workers:  # too few episodes to time a steady state
+        return overall, float("nan")
     span = max(record["wall_time"].iloc[-1] - record["wall_time"].iloc[0], 1e-9)
     return overall, (record["step"].iloc[-1] - record["step"].iloc[0]) / span
 
@@ -156,7 +158,7 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
 
     The baseline and SB3 are timed after their warm-up, when every step carries an update. The
     distributed and asynchronous variants run ``steps × workers`` steps and are timed over the
-    whole call and in steady state; their workers update once per ``update_every`` steps (or at
+    whole call and in steady state (NaN when too few episodes end to tell); their workers update once per ``update_every`` steps (or at
     a terminal state), so their updates/s are at least steps/s ÷ ``update_every``.
     """
     from reacher.algorithms.ddpg import DDPG
@@ -176,7 +178,7 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
     sb3 = steps / (time.perf_counter() - start)
     rows = [("DDPG (ours)", 1, ours, ours, ours), ("DDPG (Stable-Baselines3)", 1, sb3, sb3, sb3)]
     for name, algorithm in (("distributed DDPG", "distributed_ddpg"), ("asynchronous DDPG", "async_ddpg")):
-        overall, steady = parallel_training_rate(algorithm, max(steps * workers, 20 * hp.max_episode_steps), workers, env_id)
+        overall, steady = parallel_training_rate(algorithm, steps * workers, workers, env_id)
         rows.append((name, workers, overall, steady, steady / hp.update_every))
     return pd.DataFrame(rows, columns=["algorithm", "workers", "steps/s (whole run)", "steps/s (steady)", "updates/s"])
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Arc
 
@@ -65,5 +66,21 @@ def labelled_physical_states(frame: np.ndarray, angles: np.ndarray, target: np.n
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_title(rf"$\theta_1/\pi$ = {shoulder / math.pi:.2f}, $\theta_2/\pi$ = {elbow_angle / math.pi:.2f}")
+    figure.tight_layout()
+    return figure
+
+
+def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: str = "") -> Figure:
+    """Share of successful episodes over the last ``window`` episodes against the global step,
+    one line per name (the thesis' fig:episodesPhysicalstates)."""
+    figure, ax = plt.subplots(figsize=(7, 4))
+    for name, record in records.items():
+        record = record.sort_values("step")
+        ax.plot(record["step"], record["success"].astype(float).rolling(window, min_periods=1).mean(), label=name)
+    ax.set_xlabel("environment steps (all workers)")
+    ax.set_ylabel(f"successful episodes, last {window}")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title)
+    ax.legend()
     figure.tight_layout()
     return figure

@@ -46,6 +46,18 @@ class Profile:
     fork_parent_mib: int
     """Size of the tensor the parent holds when fork and spawn children are compared."""
 
+    # Notebook 03 (thesis 5.3): the three DDPG variants.
+    training_steps: int
+    """Environment steps of each variant's run for its learning curve (all workers together)."""
+    training_workers: int
+    """Workers of the distributed and the asynchronous variant."""
+    speed_steps: int
+    """Timed steps of the training throughput measurement (per worker for the parallel ones)."""
+    pendulum_steps: int
+    """Steps of our DDPG and SB3's on Pendulum-v1 (the external check)."""
+    test_episodes: int
+    """Test episodes of a trained actor (the thesis: 100)."""
+
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
@@ -61,6 +73,11 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=2,
         parallel_seconds=0.2,
         fork_parent_mib=64,
+        training_steps=1500,
+        training_workers=2,
+        speed_steps=300,
+        pendulum_steps=1200,
+        test_episodes=20,
     ),
     "quick": Profile(
         name="quick",
@@ -75,6 +92,11 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=16,
         parallel_seconds=2.0,
         fork_parent_mib=1024,
+        training_steps=100000,
+        training_workers=16,
+        speed_steps=3000,
+        pendulum_steps=20000,
+        test_episodes=100,
     ),
     "full": Profile(
         name="full",
@@ -89,6 +111,11 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=16,
         parallel_seconds=5.0,
         fork_parent_mib=2048,
+        training_steps=1600000,
+        training_workers=16,
+        speed_steps=10000,
+        pendulum_steps=50000,
+        test_episodes=100,
     ),
 }
 

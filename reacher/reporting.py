@@ -33,3 +33,18 @@ def save_table(table: pd.DataFrame, name: str, profile: str, float_format: str =
     write_atomic(csv.with_suffix(".tex"), table.to_latex(index=False, float_format=float_format.format))
     print(f"saved table: {csv}")
     return csv
+
+
+def hyperparameter_table() -> pd.DataFrame:
+    """tab:hyperparameters, generated from :class:`reacher.profiles.Hyperparameters` itself: the
+    thesis' rows first, then the settings it left to keras-rl or to us."""
+    import dataclasses
+
+    from reacher.profiles import THESIS_HYPERPARAMETERS, Hyperparameters
+
+    hp = Hyperparameters()
+    rows = [(THESIS_HYPERPARAMETERS.get(f.name, f.name.replace("_", " ")), str(getattr(hp, f.name)),
+             "thesis (tab:hyperparameters)" if f.name in THESIS_HYPERPARAMETERS else "keras-rl / SPEC §3")
+            for f in dataclasses.fields(hp)]
+    rows.sort(key=lambda row: row[2] != "thesis (tab:hyperparameters)")
+    return pd.DataFrame(rows, columns=["parameter", "value", "source"])
