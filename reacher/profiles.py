@@ -156,6 +156,10 @@ class Hyperparameters:
     workers: int = 16
     update_every: int = 5
     """Steps between updates of a worker, and the n of the asynchronous variant's n-step returns."""
+    max_gradient_norm: float = 10.0
+    """The asynchronous variant clips each worker's accumulated gradients to this norm, and skips
+    non-finite ones, before its lock-free update (as A3C did; without it, one of our quick runs
+    diverged to NaN). The listing has no such line."""
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
 

@@ -12,13 +12,12 @@ operating system schedules the workers.
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from reacher.algorithms.workers import SharedNetworks, WorkerContext, make_env, run_workers
+from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
 from reacher.models import soft_update
 from reacher.profiles import Hyperparameters
 
@@ -33,9 +32,13 @@ def n_step_returns(rewards: torch.Tensor, bootstrap: float, gamma: float) -> tor
     return returns
 
 
-def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer: torch.optim.Optimizer) -> None:
-    """Asynchronous (Hogwild!) update: the local gradients become the shared parameters' and the
-    shared optimiser steps, with no lock."""
+def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer: torch.optim.Optimizer,
+                     max_norm: float) -> None:
+    """Asynchronous (Hogwild!) update: the local gradients, clipped to ``max_norm``, become the
+    shared parameters' and the shared optimiser steps, with no lock. Non-finite ones are dropped."""
+    norm = torch.nn.utils.clip_grad_norm_(local.parameters(), max_norm)
+    if not torch.isfinite(norm):
+        return
     for local_parameter, shared_parameter in zip(local.parameters(), shared.parameters()):
         shared_parameter.grad = local_parameter.grad
     optimizer.step()
@@ -76,8 +79,8 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                 (-critic(states, actor(states)).sum()).backward()
                 for parameter, gradient in zip(critic.parameters(), critic_gradients):
                     parameter.grad = gradient  # the actor's loss must not move the critic
-                _apply_gradients(critic, shared.critic, shared.critic_optimizer)   # asynchronous update of θ_Q
-                _apply_gradients(actor, shared.actor, shared.actor_optimizer)      # and of θ_μ
+                _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # async. update of θ_Q
+                _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)    # and of θ_μ
                 soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
                 soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
                 actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
@@ -89,25 +92,8 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
-class AsyncDDPG:
+class AsyncDDPG(ParallelDDPG):
     """Asynchronous DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
 
-    devices = ("cpu",)
-
-    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
-                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"device={device!r}: the asynchronous DDPG's workers update shared CPU memory "
-                             f"lock-free, as the thesis' did (it ran reinforcement learning on CPUs only); "
-                             f"use device='cpu'")
-        self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
-        env = make_env(env_id, self.env_kwargs, hyperparameters)
-        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
-
-    def actor_cpu(self) -> torch.nn.Module:
-        return copy.deepcopy(self.networks.actor).eval()
-
-    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
-              checkpoint_every: float = 30.0) -> list[list]:
-        return run_workers("AsyncDDPG", async_ddpg_worker, self.networks, self.env_id, self.env_kwargs, self.hp,
-                           self.seed, total_steps, checkpoint, progress, checkpoint_every=checkpoint_every)
+    name = "AsyncDDPG"
+    worker = staticmethod(async_ddpg_worker)

@@ -11,13 +11,12 @@ depends on the operating system's scheduling.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from reacher.algorithms.workers import SharedNetworks, WorkerContext, make_env, run_workers
+from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
 from reacher.models import soft_update
 from reacher.profiles import Hyperparameters
 
@@ -67,30 +66,13 @@ def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperp
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
-class DistributedDDPG:
+class DistributedDDPG(ParallelDDPG):
     """Distributed DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
 
-    devices = ("cpu",)
+    name = "DistributedDDPG"
+    worker = staticmethod(distributed_ddpg_worker)
 
-    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
-                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"device={device!r}: the distributed DDPG's workers update shared CPU memory, "
-                             f"as the thesis' did (it ran reinforcement learning on CPUs only); use device='cpu'")
-        self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
-        env = make_env(env_id, self.env_kwargs, hyperparameters)
-        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
-
-    def actor_cpu(self) -> torch.nn.Module:
-        import copy
-
-        return copy.deepcopy(self.networks.actor).eval()
-
-    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
-              checkpoint_every: float = 30.0) -> list[list]:
+    def worker_args(self) -> tuple:
         import torch.multiprocessing as mp
 
-        lock = mp.get_context("spawn").Lock()
-        return run_workers("DistributedDDPG", distributed_ddpg_worker, self.networks, self.env_id, self.env_kwargs,
-                           self.hp, self.seed, total_steps, checkpoint, progress, extra_args=(lock,),
-                           checkpoint_every=checkpoint_every)
+        return (mp.get_context("spawn").Lock(),)

@@ -194,3 +194,34 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
         bar.close()
         episodes.close()
     return records
+
+
+class ParallelDDPG:
+    """What the distributed and the asynchronous variant share as classes: shared networks, the
+    worker function (``worker``), and :func:`run_workers`."""
+
+    name: str
+    worker: Callable
+    devices = ("cpu",)
+
+    def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
+                 device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
+        if torch.device(device).type != "cpu":
+            raise ValueError(f"device={device!r}: the {self.name} workers update shared CPU memory, as the thesis' did "
+                             f"(it ran reinforcement learning on CPUs only); use device='cpu'")
+        self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
+        env = make_env(env_id, self.env_kwargs, hyperparameters)
+        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
+
+    def worker_args(self) -> tuple:
+        """Arguments of ``worker`` beyond the common ones (the distributed variant's lock)."""
+        return ()
+
+    def actor_cpu(self) -> nn.Module:
+        return copy.deepcopy(self.networks.actor).eval()
+
+    def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
+              checkpoint_every: float = 30.0) -> list[list]:
+        return run_workers(self.name, self.worker, self.networks, self.env_id, self.env_kwargs, self.hp, self.seed,
+                           total_steps, checkpoint, progress, extra_args=self.worker_args(),
+                           checkpoint_every=checkpoint_every)
