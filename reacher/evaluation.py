@@ -9,7 +9,6 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
-from reacher.envs.task import MAX_EPISODE_STEPS
 from reacher.policies import ConstantPolicy
 
 Policy = Callable[[Any], np.ndarray]
@@ -101,4 +100,4 @@ def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: 
     return table.loc[0, ["shoulder", "elbow"]].to_numpy(dtype=np.float32), table
 
 
-__all__ = ["Evaluation", "evaluate_policy", "best_constant_action", "MAX_EPISODE_STEPS"]
+__all__ = ["Evaluation", "evaluate_policy", "best_constant_action"]

@@ -54,7 +54,7 @@ def test_critic_loss_carries_the_l2_term_on_its_output_weights_only():
     q = agent.critic(states, actions).detach()
     penalty = hp.critic_l2 * float(agent.critic.output.weight.detach().pow(2).sum())
     critic_loss, _ = agent.update(states, actions, rewards, states, terminals)
-    assert critic_loss == pytest.approx(float(torch.mean(q ** 2)) + penalty, rel=1e-5)
+    assert float(critic_loss) == pytest.approx(float(torch.mean(q ** 2)) + penalty, rel=1e-5)
     assert penalty == pytest.approx(0.02 * 300 * 0.25)
 
 

@@ -43,8 +43,8 @@ def is_closed(sock) -> bool:
         return True
 
 
-def local_states(seed, actions, **kwargs):
-    env = gym.make(PLANAR, **kwargs)
+def rollout(env, seed, actions):
+    """Observations of ``env`` reset with ``seed`` and stepped with ``actions`` (resetting as episodes end)."""
     states = [env.reset(seed=seed)[0]]
     for action in actions:
         observation, _, terminated, truncated, _ = env.step(action)
@@ -54,16 +54,14 @@ def local_states(seed, actions, **kwargs):
     return np.array(states)
 
 
+def local_states(seed, actions, **kwargs):
+    return rollout(gym.make(PLANAR, **kwargs), seed, actions)
+
+
 def remote_states(server, seed, actions, **kwargs):
     env = reacher.RemoteEnv(*server.address, PLANAR, **kwargs)
     try:
-        states = [env.reset(seed=seed)[0]]
-        for action in actions:
-            observation, _, terminated, truncated, _ = env.step(action)
-            states.append(observation)
-            if terminated or truncated:
-                states.append(env.reset()[0])
-        return np.array(states)
+        return rollout(env, seed, actions)
     finally:
         env.close()
 

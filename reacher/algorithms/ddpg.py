@@ -86,8 +86,10 @@ class DDPG:
     def to_env_action(self, action: np.ndarray) -> np.ndarray:
         return self.action_low + (action + 1.0) * 0.5 * (self.action_high - self.action_low)
 
-    def update(self, states, actions, rewards, next_states, terminals) -> tuple[float, float]:
-        """One update of critic, actor and targets on a minibatch (the body of lst:ddpg's loop)."""
+    def update(self, states, actions, rewards, next_states, terminals) -> tuple[torch.Tensor, torch.Tensor]:
+        """One update of critic, actor and targets on a minibatch (the body of lst:ddpg's loop).
+
+        Returns the two losses as tensors: reading them as numbers would make a CUDA step wait."""
         hp = self.hp
         with torch.no_grad():  # y_i = r_i + γ Q'(s_{i+1}, μ'(s_{i+1}))
             targets = rewards + hp.gamma * (1.0 - terminals) * self.critic_target(next_states, self.actor_target(next_states))
@@ -109,7 +111,7 @@ class DDPG:
         # targets: θ' ← τθ + (1 − τ)θ'
         soft_update(self.critic_target, self.critic, hp.tau)
         soft_update(self.actor_target, self.actor, hp.tau)
-        return float(critic_loss.detach()), float(actor_loss.detach())
+        return critic_loss.detach(), actor_loss.detach()
 
     def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
               checkpoint_every: float = 30.0) -> list[list]:
