@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -81,6 +82,43 @@ def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: s
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(title)
+    ax.legend()
+    figure.tight_layout()
+    return figure
+
+
+def success_curve(record: pd.DataFrame, grid: np.ndarray, window: int = 25) -> np.ndarray:
+    """One run's share of successful episodes over its last ``window`` episodes, read at the
+    global steps ``grid`` (NaN before its first ``window`` episodes have ended)."""
+    record = record.sort_values("step")
+    share = record["success"].astype(float).rolling(window, min_periods=window).mean().to_numpy()
+    steps = record["step"].to_numpy()
+    known = ~np.isnan(share)
+    if not known.any():
+        return np.full(len(grid), np.nan)
+    curve = np.interp(grid, steps[known], share[known])
+    curve[grid < steps[known][0]] = np.nan
+    return curve
+
+
+def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int = 25, points: int = 200) -> Figure:
+    """fig:episodesPhysicalstates: for each experiment, the mean over its runs of the share of
+    successful episodes over the last ``window``, with a band of ± one SD across runs."""
+    grid = np.linspace(0, steps, points)
+    figure, ax = plt.subplots(figsize=(7, 4))
+    for label, records in runs.items():
+        if not records:
+            continue
+        curves = np.array([success_curve(record, grid, window) for record in records])
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns before the first episodes
+            mean, sd = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
+        (line,) = ax.plot(grid, mean, label=f"{label} ({len(records)} runs)")
+        ax.fill_between(grid, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("environment steps (all workers)")
+    ax.set_ylabel(f"successful episodes, last {window}")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("mean over runs, band ± 1 SD")
     ax.legend()
     figure.tight_layout()
     return figure

@@ -58,6 +58,26 @@ class Profile:
     test_episodes: int
     """Test episodes of a trained actor (the thesis: 100)."""
 
+    # Notebook 04 (thesis 6.1): physical states for training and testing.
+    physical_runs: int
+    """Runs (seeds) of each DDPG variant (the thesis: 15)."""
+    physical_steps: int
+    """Environment steps of each run, all workers together (the thesis: 1 600 000)."""
+    inverse_episodes: int
+    """Random-action episodes (up to 1000 steps each) that the inverse model learns from (the thesis: 1000)."""
+    inverse_batches: int
+    """Minibatches of one inverse model's training (the thesis: 250 000)."""
+    inverse_batch_size: int
+    """Transitions per minibatch (the thesis: 1000)."""
+    inverse_runs: int
+    """Inverse models trained from scratch on the planar reacher (the thesis: 3)."""
+    inverse_tests: int
+    """Tests of ``test_episodes`` episodes per planar inverse model, and per reference policy (the thesis: 5)."""
+    dart_inverse_tests: int
+    """Tests of the one inverse model on the Dart reacher (the thesis: 3)."""
+    dart_test_episodes: int
+    """Episodes of each of those tests (the thesis: 500)."""
+
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
@@ -78,6 +98,15 @@ PROFILES: dict[str, Profile] = {
         speed_steps=300,
         pendulum_steps=1200,
         test_episodes=20,
+        physical_runs=2,
+        physical_steps=1500,
+        inverse_episodes=20,
+        inverse_batches=200,
+        inverse_batch_size=100,
+        inverse_runs=2,
+        inverse_tests=2,
+        dart_inverse_tests=2,
+        dart_test_episodes=10,
     ),
     "quick": Profile(
         name="quick",
@@ -97,6 +126,15 @@ PROFILES: dict[str, Profile] = {
         speed_steps=3000,
         pendulum_steps=20000,
         test_episodes=100,
+        physical_runs=3,
+        physical_steps=200000,
+        inverse_episodes=200,
+        inverse_batches=50000,
+        inverse_batch_size=1000,
+        inverse_runs=3,
+        inverse_tests=5,
+        dart_inverse_tests=3,
+        dart_test_episodes=500,
     ),
     "full": Profile(
         name="full",
@@ -116,6 +154,15 @@ PROFILES: dict[str, Profile] = {
         speed_steps=10000,
         pendulum_steps=50000,
         test_episodes=100,
+        physical_runs=15,
+        physical_steps=1600000,
+        inverse_episodes=1000,
+        inverse_batches=250000,
+        inverse_batch_size=1000,
+        inverse_runs=3,
+        inverse_tests=5,
+        dart_inverse_tests=3,
+        dart_test_episodes=500,
     ),
 }
 

@@ -6,6 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from reacher import paths
@@ -49,3 +50,38 @@ def hyperparameter_table() -> pd.DataFrame:
             for f in dataclasses.fields(hp)]
     rows.sort(key=lambda row: row[2] != "thesis (tab:hyperparameters)")
     return pd.DataFrame(rows, columns=["parameter", "value", "source"])
+
+
+def bootstrap_interval(values: np.ndarray | list[float], confidence: float = 0.95, resamples: int = 10_000,
+                       seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values`` (both ends equal the value for n = 1)."""
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    means = np.random.default_rng(seed).choice(values, size=(resamples, len(values))).mean(axis=1)
+    low, high = np.quantile(means, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return float(low), float(high)
+
+
+def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
+                  protocols: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per experiment from its test scores (columns ``label``, ``success_rate``,
+    ``mean_steps``, one row per test): n, mean, SD (n − 1), max, min and the 95 % bootstrap
+    interval of the mean success in %, the mean steps to the target, our protocol, then the
+    thesis' numbers for the same row (matched on ``experiment`` = label) and its protocol."""
+    rows = []
+    for label, group in scores.groupby("label", sort=False):
+        success = 100.0 * group["success_rate"].to_numpy()
+        low, high = bootstrap_interval(success)
+        rows.append({"experiment": label, "n": len(success), "mean": success.mean(),
+                     "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
+                     "max": success.max(), "min": success.min(), "CI95 low": low, "CI95 high": high,
+                     "mean steps": group["mean_steps"].mean(),
+                     "protocol": (protocols or {}).get(label, "")})
+    table = pd.DataFrame(rows)
+    if thesis is not None:
+        renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
+        table = table.merge(renamed, on="experiment", how="left")
+        text = [c for c in renamed.columns if renamed[c].dtype == object and c != "experiment"]
+        table[text] = table[text].fillna("")
+    return table

@@ -17,3 +17,19 @@ PROTOTYPE_REFERENCE_POLICIES = pd.DataFrame(
     ],
     columns=["policy", "prototype success (SPEC §6)", "prototype mean steps (SPEC §6)"],
 )
+
+PHYSICAL_STATES = pd.DataFrame(
+    [
+        ("inverse model", 98.20, 1.28, 100.00, 97.20, "3 models × 5 tests × 100 episodes"),
+        ("DDPG baseline", 49.40, 45.49, 100.00, 0.00, "15 runs × 1.6 M steps, 100 test episodes"),
+        ("distributed DDPG", 68.60, 12.53, 86.00, 46.00, "15 runs × 1.6 M steps, 16 workers, 100 test episodes"),
+        ("asynchronous DDPG", 74.67, 22.30, 96.00, 9.00, "15 runs × 1.6 M steps, 16 workers, 100 test episodes"),
+        ("inverse model, Dart", 99.00, 0.28, None, None, "1 model × 3 tests × 500 episodes"),
+    ],
+    columns=["experiment", "mean", "SD", "max", "min", "protocol"],
+)
+"""tab:experimentsPhysicalStates (success rates in %), with the Dart score of the text of 6.1."""
+
+ASYNC_SPEEDUP = 5.0
+"""Thesis 6.1: "the training of our asynchronous DDPG implementation is more than five times
+faster than the DDPG baseline" (16 workers; the machine is not stated)."""

@@ -33,6 +33,23 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         assert figure.startswith(str(tmp_path))
         with Image.open(figure) as image:
             assert image.format == "PNG" and min(image.size) >= 100
+    if path.stem == "04_physical_states":
+        check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
+
+
+def check_physical_states_table(csv):
+    """tab:experimentsPhysicalStates: every row with its spread and interval, the thesis' beside."""
+    import pandas as pd
+
+    table = pd.read_csv(csv).set_index("experiment")
+    thesis_rows = ["inverse model", "DDPG baseline", "distributed DDPG", "asynchronous DDPG", "inverse model, Dart"]
+    assert list(table.index[:5]) == thesis_rows
+    assert {"uniformly random policy", "best constant action", "Jacobian controller"} <= set(table.index)
+    assert (table["n"] >= 2).all() and table[["mean", "SD", "max", "min", "CI95 low", "CI95 high"]].notna().all().all()
+    assert ((table["min"] <= table["mean"]) & (table["mean"] <= table["max"])).all()
+    assert ((table["CI95 low"] <= table["mean"]) & (table["mean"] <= table["CI95 high"])).all()
+    assert table.loc["DDPG baseline", "thesis mean"] == 49.40 and table.loc["inverse model, Dart", "thesis mean"] == 99.00
+    assert table.loc["Jacobian controller", "mean"] > table.loc["uniformly random policy", "mean"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

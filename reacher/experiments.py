@@ -1,0 +1,353 @@
+"""The thesis' experiments, each declared once, and the runner that computes their missing runs.
+
+An :class:`Experiment` says what one row of a thesis table trains and tests, on which
+environment; its protocol (runs, steps, tests) comes from the profile. One *run* is one seed of
+one configuration; its raw record is a JSON file under ``results/<profile>/<experiment>/``, named
+after the seed and a hash of the configuration, so that a changed protocol never reuses a stale
+run. ::
+
+    run_experiments(["physical_ddpg", "physical_async_ddpg"], "quick")   # only what is missing
+    records = load_records("physical_ddpg", "quick")
+
+or from a shell, ``python -m reacher.experiments run physical_ddpg --profile quick``.
+
+Runs go to a pool of spawned processes, one per core by default; a run of a parallel variant
+asks for as many cores as it has workers (at most the pool's) and runs when they are free. Each
+finished run is written atomically at once; a training in progress checkpoints under
+``checkpoints/`` beside the records, so a sweep that is interrupted (Ctrl-C, a killed process, a
+lost machine) and started again resumes the runs it was in and reruns nothing finished, unless
+``force``. A run that fails does not stop the others; the failures are raised together at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as futures
+import hashlib
+import json
+import multiprocessing
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm.auto import tqdm
+
+from reacher import paths
+from reacher.profiles import Profile, get_profile
+from reacher.reporting import write_atomic
+
+PLANAR, DART = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0"
+DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
+PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One row of a thesis table: what it trains (``method``), on which environment."""
+
+    name: str
+    """Folder of its records, and its key in :data:`EXPERIMENTS`."""
+    label: str
+    """Its row in the table (the thesis' wording where it has a row)."""
+    method: str
+    """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, or a reference
+    policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
+    env_id: str = PLANAR
+    thesis_section: str = "6.1"
+
+    def protocol(self, profile: Profile) -> dict[str, Any]:
+        """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
+        if self.method in DDPG_VARIANTS:
+            protocol = {"runs": profile.physical_runs, "steps": profile.physical_steps, "tests": 1,
+                        "test_episodes": profile.test_episodes}
+            if self.method != "ddpg":
+                protocol["workers"] = profile.training_workers
+            return protocol
+        if self.method == "inverse_model":
+            dart = self.env_id == DART
+            return {"runs": 1 if dart else profile.inverse_runs, "data_episodes": profile.inverse_episodes,
+                    "batches": profile.inverse_batches, "batch_size": profile.inverse_batch_size,
+                    "tests": profile.dart_inverse_tests if dart else profile.inverse_tests,
+                    "test_episodes": profile.dart_test_episodes if dart else profile.test_episodes}
+        protocol = {"runs": 1, "tests": profile.inverse_tests, "test_episodes": profile.test_episodes}
+        if self.method == "constant":
+            protocol.update(grid=profile.constant_action_grid, grid_episodes=profile.constant_action_episodes)
+        return protocol
+
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
+    # tab:experimentsPhysicalStates, in the thesis' order, then the reference policies (SPEC §5)
+    Experiment("physical_inverse_model", "inverse model", "inverse_model"),
+    Experiment("physical_ddpg", "DDPG baseline", "ddpg"),
+    Experiment("physical_distributed_ddpg", "distributed DDPG", "distributed_ddpg"),
+    Experiment("physical_async_ddpg", "asynchronous DDPG", "async_ddpg"),
+    Experiment("physical_inverse_model_dart", "inverse model, Dart", "inverse_model", DART),
+    Experiment("reference_random", "uniformly random policy", "random"),
+    Experiment("reference_constant", "best constant action", "constant"),
+    Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
+]}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: an experiment, its index among the experiment's runs, its seed and its protocol."""
+
+    experiment: Experiment
+    index: int
+    seed: int
+    config: dict = field(hash=False)
+
+    @property
+    def key(self) -> str:
+        text = json.dumps({"experiment": self.experiment.name, "seed": self.seed, **self.config}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+    @property
+    def filename(self) -> str:
+        return f"seed{self.seed:04d}-{self.key}.json"
+
+    @property
+    def cores(self) -> int:
+        """Cores the run keeps busy: one, or one per worker of a parallel variant."""
+        return int(self.config.get("workers", 1))
+
+    def path(self, profile: str) -> Path:
+        return paths.results_dir(profile) / self.experiment.name / self.filename
+
+    def checkpoint(self, profile: str) -> Path:
+        return paths.results_dir(profile) / self.experiment.name / "checkpoints" / self.filename.replace(".json", ".pt")
+
+    def __str__(self) -> str:
+        return f"{self.experiment.name}/{self.filename}"
+
+
+def experiment(name: str | Experiment) -> Experiment:
+    """The declared experiment ``name`` (an :class:`Experiment` of one's own passes through)."""
+    if isinstance(name, Experiment):
+        return name
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; expected one of {sorted(EXPERIMENTS)}")
+    return EXPERIMENTS[name]
+
+
+def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> list[RunSpec]:
+    """The runs of experiment ``name`` under ``profile``: run ``i`` has seed ``profile.seed + i``."""
+    declared = experiment(name)
+    protocol = declared.protocol(profile)
+    runs = protocol.pop("runs")
+    # the parallel variants update shared CPU memory and the reference policies need no device:
+    # their runs are the same whatever device is asked for
+    if declared.method not in ("ddpg", "inverse_model"):
+        device = "cpu"
+    config = {"method": declared.method, "env_id": declared.env_id, "device": device, **protocol}
+    return [RunSpec(declared, i, profile.seed + i, config) for i in range(runs)]
+
+
+def evaluation_seed(run_seed: int, test: int) -> int:
+    """Seed of test ``test`` of the run with ``run_seed``: tests never share episodes with each
+    other, with other runs, or with the training (whose seeds are small)."""
+    return 1_000_000 + 10_000 * run_seed + 1000 * test
+
+
+def provenance(device: str) -> dict[str, Any]:
+    """Package versions, git commit, device and machine of the process that computes a run."""
+    versions = {}
+    for package in PACKAGES:
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = None
+    versions["python"] = platform.python_version()
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT, capture_output=True, text=True,
+                                timeout=10).stdout.strip() or None
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=paths.ROOT,
+                                    capture_output=True, text=True, timeout=10).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = None, None
+    return {"versions": versions, "git_commit": commit, "git_dirty": dirty, "device": device,
+            "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()}}
+
+
+def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
+    """Compute one run (training, then its tests) and return its record; nothing is written but
+    the training's checkpoint."""
+    import torch
+
+    from reacher.evaluation import Evaluation, best_constant_action, evaluate_policy
+    from reacher.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
+
+    config, seed = spec.config, spec.seed
+    method, env_id = config["method"], config["env_id"]
+    torch.set_num_threads(1)  # the pool gives each run its cores as processes, not as threads
+    started = time.time()
+    learning, extra = None, {}
+    if method in DDPG_VARIANTS:
+        from reacher.training import ActorPolicy, train
+
+        overrides = {"workers": config["workers"]} if "workers" in config else {}
+        result = train(method, env_id, steps=config["steps"], seed=seed, device=config["device"],
+                       checkpoint=spec.checkpoint(profile), progress=False, **overrides)
+        learning = result.record.to_dict(orient="list")
+        extra["training_wall_time"] = result.wall_time
+        policy = ActorPolicy(result.actor)
+    elif method == "inverse_model":
+        from reacher.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
+
+        data = collect_random_transitions(env_id, config["data_episodes"], seed=seed)
+        trained = time.time()
+        model = train_inverse_model(data, config["batches"], config["batch_size"], seed=seed,
+                                    device=config["device"], progress=False)
+        extra.update(transitions=len(data), training_wall_time=time.time() - trained)
+        policy = InverseModelPolicy(model)
+    elif method == "random":
+        policy = RandomPolicy(seed)
+    elif method == "constant":
+        action, _ = best_constant_action(config["grid"], config["grid_episodes"], seed=seed)
+        extra["action"] = action.tolist()
+        policy = ConstantPolicy(action)
+    elif method == "jacobian":
+        policy = JacobianPolicy()
+    else:
+        raise ValueError(f"unknown method {method!r} in run {spec}; expected one of "
+                         f"{[*DDPG_VARIANTS, 'inverse_model', 'random', 'constant', 'jacobian']}")
+    tests = []
+    for test in range(config["tests"]):
+        result: Evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test))
+        tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": result.episodes,
+                      "success_rate": result.success_rate, "mean_steps": result.mean_steps,
+                      "mean_return": result.mean_return})
+    return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
+            "seed": seed, "key": spec.key, "profile": profile, "config": config, **provenance(config["device"]),
+            "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
+
+
+def _compute_and_save(spec: RunSpec, profile: str) -> str:
+    """Pool task: compute the run, write its record atomically, drop its checkpoint."""
+    record = execute_run(spec, profile)
+    path = spec.path(profile)
+    write_atomic(path, json.dumps(record, indent=1) + "\n")
+    spec.checkpoint(profile).unlink(missing_ok=True)
+    return str(path)
+
+
+class ExperimentError(RuntimeError):
+    """Some runs failed; every other run's record was written."""
+
+
+def run_experiments(names: list[str | Experiment] | str, profile: str | Profile = "quick", processes: int | None = None,
+                    force: bool = False, device: str = "cpu", progress: bool = True) -> dict[str, list[dict]]:
+    """Compute the missing runs of the experiments ``names`` and return every run's record.
+
+    :param processes: size of the process pool (default: one per core)
+    :param force: rerun finished runs too (their records are replaced when the new ones finish)
+    """
+    profile = get_profile(profile) if isinstance(profile, str) else profile
+    experiments = [experiment(name) for name in ([names] if isinstance(names, (str, Experiment)) else names)]
+    processes = processes or os.cpu_count() or 1
+    if not (isinstance(processes, int) and processes > 0):
+        raise ValueError(f"processes={processes!r}; expected a positive int")
+    specs = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
+    pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
+    if force:
+        for spec in pending:
+            spec.checkpoint(profile.name).unlink(missing_ok=True)
+    failures: list[str] = []
+    bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
+               disable=not progress)
+    running: dict[futures.Future, RunSpec] = {}
+    def new_pool() -> futures.ProcessPoolExecutor:
+        return futures.ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"))
+
+    pool, broken = new_pool(), False
+    try:
+        while pending or running:
+            busy = sum(min(s.cores, processes) for s in running.values())
+            # start every pending run that fits into the free cores (a big one waits for an empty pool)
+            for spec in list(pending) if not broken else []:
+                need = min(spec.cores, processes)
+                if busy + need <= processes:
+                    running[pool.submit(_compute_and_save, spec, profile.name)] = spec
+                    pending.remove(spec)
+                    busy += need
+            done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED)
+            for future in done:
+                spec = running.pop(future)
+                try:
+                    future.result()
+                except futures.process.BrokenProcessPool:
+                    broken = True
+                    failures.append(f"{spec}: its process died (its checkpoint, if any, is kept)")
+                except Exception as error:  # one failed run must not lose the others
+                    failures.append(f"{spec}: {type(error).__name__}: {error}")
+                bar.update(1)
+            if broken and not running:  # a killed process breaks the whole pool: start a new one
+                pool.shutdown(wait=False)
+                pool, broken = new_pool(), False
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        bar.close()
+    pool.shutdown()
+    if failures:
+        raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
+    return {declared.name: load_records(declared, profile, device) for declared in experiments}
+
+
+def load_records(name: str | Experiment, profile: str | Profile = "quick", device: str = "cpu") -> list[dict]:
+    """The finished runs of experiment ``name`` under ``profile`` (only those of its current
+    protocol), in run order."""
+    profile = get_profile(profile) if isinstance(profile, str) else profile
+    records = []
+    for spec in run_specs(name, profile, device):
+        path = spec.path(profile.name)
+        if path.exists():
+            records.append(json.loads(path.read_text()))
+    return records
+
+
+def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per test of every run: experiment, label, run, seed, test, test_seed, episodes,
+    success_rate, mean_steps, mean_return."""
+    rows = [{"experiment": name, "label": record["label"], "run": record["run"], "seed": record["seed"], **test}
+            for name, runs in records.items() for record in runs for test in record["tests"]]
+    return pd.DataFrame(rows, columns=["experiment", "label", "run", "seed", "test", "test_seed", "episodes", "success_rate",
+                                       "mean_steps", "mean_return"])
+
+
+def learning_records(records: list[dict]) -> list[pd.DataFrame]:
+    """The learning record of each run (one row per training episode)."""
+    return [pd.DataFrame(record["learning"]) for record in records if record.get("learning")]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m reacher.experiments", description=__doc__.split("\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="compute the missing runs of experiments")
+    run.add_argument("names", nargs="+", choices=sorted(EXPERIMENTS), metavar="EXPERIMENT")
+    run.add_argument("--profile", default="quick")
+    run.add_argument("--processes", type=int, default=None)
+    run.add_argument("--force", action="store_true")
+    run.add_argument("--device", default="cpu")
+    commands.add_parser("list", help="list the declared experiments")
+    args = parser.parse_args(argv)
+    if args.command == "list":
+        for name, declared in EXPERIMENTS.items():
+            print(f"{name:32s} {declared.label} ({declared.method}, {declared.env_id}, thesis {declared.thesis_section})")
+        return
+    try:
+        run_experiments(args.names, args.profile, args.processes, args.force, args.device)
+    except (ValueError, ExperimentError) as error:
+        sys.exit(f"error: {error}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,163 @@
+"""The experiment runner: cached, atomic, resumable runs; failures that lose nothing; the tables."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reacher import paths, thesis
+from reacher.evaluation import evaluate_policy
+from reacher.experiments import (
+    EXPERIMENTS, Experiment, ExperimentError, load_records, run_experiments, run_specs, scores_table,
+)
+from reacher.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
+from reacher.policies import RandomPolicy
+from reacher.profiles import get_profile
+from reacher.reporting import bootstrap_interval, score_summary
+
+pytestmark = pytest.mark.usefixtures("no_orphans")
+SMOKE = get_profile("smoke")
+
+
+@pytest.fixture
+def output(tmp_path, monkeypatch):
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    return tmp_path
+
+
+def finished(names):
+    """{record path: (mtime_ns, started)} of every finished run of ``names`` at smoke."""
+    found = {}
+    for name in names:
+        for spec in run_specs(name, SMOKE):
+            path = spec.path("smoke")
+            if path.exists():
+                found[path] = (path.stat().st_mtime_ns, json.loads(path.read_text())["started"])
+    return found
+
+
+def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(output):
+    names = ["reference_jacobian", "reference_random", "physical_inverse_model", "physical_ddpg"]
+    total = sum(len(run_specs(name, SMOKE)) for name in names)
+    sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", *names, "--profile", "smoke",
+                              "--processes", "1"], env={**os.environ, "REACHER_OUTPUT": str(output)},
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(finished(names)) < 2 and time.monotonic() < deadline and sweep.poll() is None:
+        time.sleep(0.05)
+    os.killpg(sweep.pid, signal.SIGKILL)  # the sweep and its pool, mid-way
+    sweep.wait()
+    before = finished(names)
+    assert 2 <= len(before) < total, f"{len(before)} of {total} runs finished when the sweep was killed"
+    for path in before:  # whole records only: atomic writes
+        assert json.loads(path.read_text())["tests"]
+
+    records = run_experiments(names, "smoke", processes=2, progress=False)
+
+    after = finished(names)
+    assert len(after) == total == sum(map(len, records.values()))
+    for path, stamp in before.items():
+        assert after[path] == stamp, f"{path.name} was computed again"
+    assert not list(output.glob("results/smoke/*/.*.tmp")), "a temporary file was left"
+
+
+def test_finished_runs_are_read_not_rerun_unless_forced(output):
+    first = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
+    again = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
+    assert [r["started"] for r in again] == [r["started"] for r in first]
+    forced = run_experiments("reference_jacobian", "smoke", force=True, progress=False)["reference_jacobian"]
+    assert forced[0]["started"] > first[0]["started"]
+    assert forced[0]["tests"] == first[0]["tests"]  # same seeds, same scores
+    # another protocol is another run, next to the first
+    other = get_profile("smoke", test_episodes=7)
+    run_experiments("reference_jacobian", other, progress=False)
+    assert len(list((output / "results" / "smoke" / "reference_jacobian").glob("*.json"))) == 2
+    assert load_records("reference_jacobian", other)[0]["tests"][0]["episodes"] == 7
+
+
+def test_a_record_holds_protocol_provenance_learning_and_scores(output):
+    record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
+    assert record["config"]["steps"] == SMOKE.physical_steps and record["seed"] == SMOKE.seed
+    assert record["versions"]["torch"] and record["versions"]["dartpy"] and record["device"] == "cpu"
+    assert len(record["git_commit"] or "") == 40 and record["wall_time"] > 0
+    learning = pd.DataFrame(record["learning"])
+    assert learning["step"].is_monotonic_increasing and learning["step"].max() <= SMOKE.physical_steps
+    assert len(record["tests"]) == 1 and record["tests"][0]["episodes"] == SMOKE.test_episodes
+    assert 0.0 <= record["tests"][0]["success_rate"] <= 1.0 and 1 <= record["tests"][0]["mean_steps"] <= 1000
+    assert not list((output / "results" / "smoke" / "physical_ddpg" / "checkpoints").glob("*.pt"))
+
+
+def test_a_failing_run_is_reported_and_the_others_are_kept(output):
+    broken = Experiment("broken", "broken", "jacobian", env_id="reacher/NoSuchReacher-v0")
+    with pytest.raises(ExperimentError, match=r"1 of 2 runs failed:\nbroken/seed0000-\w+\.json: .*NoSuchReacher"):
+        run_experiments([broken, "reference_jacobian"], "smoke", progress=False)
+    assert len(load_records("reference_jacobian", "smoke")) == 1
+
+
+def test_bad_arguments_are_clear_errors(output):
+    with pytest.raises(ValueError, match=r"unknown experiment 'physical_dqn'; expected one of \["):
+        run_experiments("physical_dqn", "smoke")
+    with pytest.raises(ValueError, match="processes=-1"):
+        run_experiments("reference_random", "smoke", processes=-1)
+    with pytest.raises(ValueError, match="unknown profile 'huge'"):
+        run_experiments("reference_random", "huge")
+
+
+def test_bootstrap_interval_and_score_summary():
+    assert bootstrap_interval([42.0]) == (42.0, 42.0)
+    values = np.random.default_rng(0).normal(50, 10, size=200)
+    low, high = bootstrap_interval(values)
+    half = 1.96 * values.std(ddof=1) / np.sqrt(len(values))  # the normal interval, which it must approach
+    assert low < values.mean() < high and abs((high - low) / 2 - half) < 0.15 * half
+    scores = pd.DataFrame({"label": ["DDPG baseline"] * 3 + ["Jacobian controller"] * 2,
+                           "success_rate": [0.2, 0.5, 0.8, 1.0, 1.0], "mean_steps": [900, 600, 300, 60, 56]})
+    table = score_summary(scores, thesis.PHYSICAL_STATES, {"DDPG baseline": "3 runs"}).set_index("experiment")
+    row = table.loc["DDPG baseline"]
+    assert (row["n"], row["mean"], row["max"], row["min"], row["mean steps"]) == (3, 50.0, 80.0, 20.0, 600.0)
+    assert row["SD"] == pytest.approx(30.0) and row["CI95 low"] >= 20.0 and row["CI95 high"] <= 80.0
+    assert (row["thesis mean"], row["thesis SD"], row["protocol"]) == (49.40, 45.49, "3 runs")
+    assert np.isnan(table.loc["Jacobian controller", "thesis mean"]) and table.loc["Jacobian controller", "SD"] == 0.0
+
+
+def test_inverse_model_learns_to_reach_from_random_actions():
+    data = collect_random_transitions("reacher/PlanarReacher-v0", episodes=100, seed=0)
+    assert len(data) > 90_000 and np.abs(data.actions).max() <= 1.0
+    # the data are the environment's: a random action moves the gripper by at most 0.045
+    model = train_inverse_model(data, batches=8000, batch_size=500, seed=0, device="cpu", progress=False)
+    learned = evaluate_policy(InverseModelPolicy(model), episodes=200, seed=10_000)
+    random = evaluate_policy(RandomPolicy(0), episodes=200, seed=10_000)
+    assert learned.success_rate >= random.success_rate + 0.2, (learned.success_rate, random.success_rate)
+    assert learned.mean_steps <= random.mean_steps - 150, (learned.mean_steps, random.mean_steps)
+
+
+def test_dart_transitions_read_the_fingertip_from_the_simulation():
+    data = collect_random_transitions("reacher/DartReacher-v0", episodes=3, seed=0, max_episode_steps=50)
+    assert 3 <= len(data) <= 150
+    assert np.all(np.linalg.norm(data.gripper, axis=1) <= 0.21 + 1e-6)  # the fingertip's circle
+
+
+def test_every_declared_experiment_has_a_protocol_under_every_profile():
+    for profile in ("smoke", "quick", "full"):
+        for name in EXPERIMENTS:
+            specs = run_specs(name, get_profile(profile))
+            assert specs and len({spec.key for spec in specs}) == len(specs)
+    full = {name: run_specs(name, get_profile("full")) for name in EXPERIMENTS}
+    assert len(full["physical_ddpg"]) == 15 and full["physical_ddpg"][0].config["steps"] == 1_600_000
+    assert full["physical_async_ddpg"][0].config["workers"] == 16
+    assert len(full["physical_inverse_model"]) == 3 and full["physical_inverse_model"][0].config["tests"] == 5
+    assert full["physical_inverse_model_dart"][0].config["test_episodes"] == 500
+
+
+def test_test_scores_are_one_row_per_test(output):
+    records = run_experiments(["reference_random"], "smoke", progress=False)
+    scores = scores_table(records)
+    assert len(scores) == SMOKE.inverse_tests and set(scores["label"]) == {"uniformly random policy"}
+    assert scores["seed"].nunique() == 1 and scores["test_seed"].nunique() == SMOKE.inverse_tests
+    assert scores["test"].tolist() == list(range(SMOKE.inverse_tests))
+    assert paths.output_root() == output
