@@ -194,3 +194,32 @@ def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
          rate("PlanarReacherVecEnv", "pixels") / rate("PlanarReacherEnv", "pixels (fast renderer)")),
     ]
     return pd.DataFrame(rows, columns=["ratio", "value"])
+
+
+def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
+    """Wall time of one training of ``steps`` environment steps: the baseline's, and the
+    asynchronous variant's with each of ``worker_counts`` workers (start-up included, seed 0).
+
+    Columns: ``algorithm``, ``workers``, ``steps``, ``wall time (s)``, ``steps/s``,
+    ``speed-up over the baseline``. The baseline runs on one thread, as in the experiment runner,
+    each worker of the asynchronous variant on one thread too.
+    """
+    import torch
+
+    from reacher.training import train
+
+    rows = []
+    threads = torch.get_num_threads()
+    for algorithm, workers in [("ddpg", 1)] + [("async_ddpg", n) for n in worker_counts]:
+        torch.set_num_threads(1)
+        try:
+            start = time.perf_counter()
+            train(algorithm, env_id, steps=steps, seed=0, device="cpu", progress=False,
+                  **({"workers": workers} if algorithm != "ddpg" else {}))
+            seconds = time.perf_counter() - start
+        finally:
+            torch.set_num_threads(threads)
+        rows.append(("DDPG baseline" if algorithm == "ddpg" else "asynchronous DDPG", workers, steps, seconds, steps / seconds))
+    table = pd.DataFrame(rows, columns=["algorithm", "workers", "steps", "wall time (s)", "steps/s"])
+    table["speed-up over the baseline"] = table["wall time (s)"].iloc[0] / table["wall time (s)"]
+    return table

@@ -28,6 +28,7 @@ import json
 import multiprocessing
 import os
 import platform
+import signal
 import subprocess
 import sys
 import time
@@ -242,6 +243,22 @@ class ExperimentError(RuntimeError):
     """Some runs failed; every other run's record was written."""
 
 
+def _stop(pool: futures.ProcessPoolExecutor, grace: float = 10.0) -> None:
+    """Stop the pool's runs now: SIGINT first, so that trainings save a last checkpoint and the
+    parallel variants stop their workers, then SIGKILL what is left after ``grace`` seconds."""
+    processes = list((pool._processes or {}).values())  # noqa: SLF001 (no public way to reach them)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            os.kill(process.pid, signal.SIGINT)
+    deadline = time.monotonic() + grace
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
+
+
 def run_experiments(names: list[str | Experiment] | str, profile: str | Profile = "quick", processes: int | None = None,
                     force: bool = False, device: str = "cpu", progress: bool = True) -> dict[str, list[dict]]:
     """Compute the missing runs of the experiments ``names`` and return every run's record.
@@ -291,8 +308,8 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
             if broken and not running:  # a killed process breaks the whole pool: start a new one
                 pool.shutdown(wait=False)
                 pool, broken = new_pool(), False
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C (a Jupyter interrupt reaches this process only) or an error here
+        _stop(pool)
         raise
     finally:
         bar.close()
@@ -337,6 +354,8 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--processes", type=int, default=None)
     run.add_argument("--force", action="store_true")
     run.add_argument("--device", default="cpu")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="replace one number of the profile, e.g. --set physical_runs=5")
     commands.add_parser("list", help="list the declared experiments")
     args = parser.parse_args(argv)
     if args.command == "list":
@@ -344,7 +363,16 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{name:32s} {declared.label} ({declared.method}, {declared.env_id}, thesis {declared.thesis_section})")
         return
     try:
-        run_experiments(args.names, args.profile, args.processes, args.force, args.device)
+        overrides = {}
+        for item in args.set:
+            name, equals, value = item.partition("=")
+            if not equals:
+                raise ValueError(f"--set {item!r}; expected NAME=VALUE")
+            overrides[name] = json.loads(value)
+        profile = get_profile(args.profile, **overrides)
+        run_experiments(args.names, profile, args.processes, args.force, args.device)
+    except KeyboardInterrupt:
+        sys.exit("interrupted: finished runs are kept, runs in progress resume from their checkpoints")
     except (ValueError, ExperimentError) as error:
         sys.exit(f"error: {error}")
 

@@ -88,16 +88,15 @@ def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: s
 
 
 def success_curve(record: pd.DataFrame, grid: np.ndarray, window: int = 25) -> np.ndarray:
-    """One run's share of successful episodes over its last ``window`` episodes, read at the
-    global steps ``grid`` (NaN before its first ``window`` episodes have ended)."""
+    """One run's share of successful episodes over its last ``window`` episodes (fewer at the
+    start), read at the global steps ``grid``; NaN before its first episode has ended."""
     record = record.sort_values("step")
-    share = record["success"].astype(float).rolling(window, min_periods=window).mean().to_numpy()
-    steps = record["step"].to_numpy()
-    known = ~np.isnan(share)
-    if not known.any():
+    if record.empty:
         return np.full(len(grid), np.nan)
-    curve = np.interp(grid, steps[known], share[known])
-    curve[grid < steps[known][0]] = np.nan
+    share = record["success"].astype(float).rolling(window, min_periods=1).mean().to_numpy()
+    steps = record["step"].to_numpy()
+    curve = np.interp(grid, steps, share)
+    curve[grid < steps[0]] = np.nan
     return curve
 
 

@@ -77,6 +77,8 @@ class Profile:
     """Tests of the one inverse model on the Dart reacher (the thesis: 3)."""
     dart_test_episodes: int
     """Episodes of each of those tests (the thesis: 500)."""
+    walltime_steps: int
+    """Steps of the short trainings that time the asynchronous variant by number of workers."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -107,6 +109,7 @@ PROFILES: dict[str, Profile] = {
         inverse_tests=2,
         dart_inverse_tests=2,
         dart_test_episodes=10,
+        walltime_steps=1200,
     ),
     "quick": Profile(
         name="quick",
@@ -135,6 +138,7 @@ PROFILES: dict[str, Profile] = {
         inverse_tests=5,
         dart_inverse_tests=3,
         dart_test_episodes=500,
+        walltime_steps=30000,
     ),
     "full": Profile(
         name="full",
@@ -163,6 +167,7 @@ PROFILES: dict[str, Profile] = {
         inverse_tests=5,
         dart_inverse_tests=3,
         dart_test_episodes=500,
+        walltime_steps=200000,
     ),
 }
 

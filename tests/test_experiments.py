@@ -67,6 +67,34 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(output):
     assert not list(output.glob("results/smoke/*/.*.tmp")), "a temporary file was left"
 
 
+def test_ctrl_c_stops_the_sweep_and_its_processes(output):
+    import psutil
+
+    sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", "physical_distributed_ddpg",
+                              "--profile", "smoke", "--set", "physical_steps=200000", "--set", "physical_runs=1"],
+                             env={**os.environ, "REACHER_OUTPUT": str(output)}, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(psutil.Process(sweep.pid).children(recursive=True)) < 4:
+        time.sleep(0.1)  # the pool's process and the run's two workers (and the resource tracker)
+    time.sleep(1.0)
+    os.kill(sweep.pid, signal.SIGINT)  # the parent only, as a Jupyter interrupt does
+    _, stderr = sweep.communicate(timeout=30)
+    assert sweep.returncode != 0 and b"interrupted: finished runs are kept" in stderr
+    time.sleep(0.5)
+    left = [p for p in psutil.process_iter(["pid", "status"])
+            if _session(p) == sweep.pid and p.info["status"] != psutil.STATUS_ZOMBIE]
+    assert not left, f"processes of the sweep survived: {left}"
+    assert not list(output.glob("results/smoke/physical_distributed_ddpg/*.json"))
+
+
+def _session(process) -> int | None:
+    try:
+        return os.getsid(process.pid)
+    except OSError:
+        return None
+
+
 def test_finished_runs_are_read_not_rerun_unless_forced(output):
     first = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
     again = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
