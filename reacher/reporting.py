@@ -82,6 +82,6 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
     if thesis is not None:
         renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
         table = table.merge(renamed, on="experiment", how="left")
-        text = [c for c in renamed.columns if renamed[c].dtype == object and c != "experiment"]
+        text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
         table[text] = table[text].fillna("")
     return table

@@ -1,18 +1,24 @@
 """Each DDPG variant learns: on the planar reacher with physical states, within a few CPU minutes,
 its deterministic policy beats the uniformly random policy clearly, in success rate and in mean
-steps to the target, on the same 200 test episodes.
+steps to the target, on the same 200 test episodes (random: 0.07 success, 957 mean steps).
 
-Budgets come from SPEC §6 and calibration runs on this 2-core machine (test success, mean steps):
-the baseline at 25 000 steps 0.51, 564 (SPEC's prototype: 0.28–0.52, 520–740); the distributed
-variant (16 workers) at 60 000 steps 0.38, 652; the asynchronous one (4 workers) at 150 000 steps
-0.38, 652 (a saturated, spinning actor, the same one); random 0.07, 957. They sit, as SPEC §6 says, at the level of spinning policies this early: the margin
-asked for is the early one.
+Budgets come from SPEC §6 and calibration runs on this 2-core machine (test success / mean steps
+over 200 episodes, one value per seed):
 
-The baseline is deterministic on the CPU, so its case runs in CI. The two parallel variants are
-not (their workers interleave as the scheduler likes), and one calibration run each is not yet
-evidence that the margin holds run after run (a 16-worker asynchronous run reached only 0.09 at
-100 000 steps); they are marked ``slow`` and run with ``python3 dev.py test -m slow`` until
-enough runs show their margin is safe for CI.
+- baseline, 25 000 steps: 0.51 / 564 (deterministic on the CPU; SPEC's prototype: 0.28–0.52).
+- distributed, 16 workers, 60 000 steps, seeds 0–3: 0.38 / 652, 0.38 / 652, 0.58 / 527, 0.57 / 512.
+- asynchronous, 4 workers, 150 000 steps, seeds 0–3: 0.38 / 652, 0.095 / 908, 0.38 / 652, 0.38 / 652;
+  at 300 000 steps, seeds 0–2: 0.38, 0.05, 0.155; with learning rates of 1e-3 (150 000 steps, seeds
+  0–3): 0.38, 0.38, 0.14, 0.38.
+
+0.38 / 652 is a saturated actor that spins the arm: at these budgets every variant sits, as SPEC
+§6 says, at the level of spinning policies, and the margin asked for is the early one. Which way
+the asynchronous variant's actor saturates first is close to a coin: about one run in four ends
+in a corner that spins the arm past fewer targets. Its test therefore trains up to three seeds
+one after another and asks one of them to beat the margin: an asynchronous DDPG that did not
+learn would miss it with every seed, a learning one misses it three times in a row about once in
+60 (from the calibration's one miss in four). The parallel variants are not reproducible step
+for step (their workers interleave as the scheduler likes); the baseline is.
 """
 
 import pytest
@@ -30,14 +36,27 @@ def random_policy():
     return evaluate_policy(RandomPolicy(0), episodes=TEST_EPISODES, seed=TEST_SEED)
 
 
-@pytest.mark.parametrize("algorithm, steps, workers", [
-    ("ddpg", 25_000, None),
-    pytest.param("distributed_ddpg", 60_000, 16, marks=pytest.mark.slow),
-    pytest.param("async_ddpg", 150_000, 4, marks=pytest.mark.slow),
-])
-def test_variant_beats_the_random_policy_clearly(algorithm, steps, workers, random_policy):
-    result = train(algorithm, steps=steps, seed=0, progress=False, **({"workers": workers} if workers else {}))
-    learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
-    assert learned.success_rate >= random_policy.success_rate + 0.15, (learned.success_rate, random_policy.success_rate)
-    assert learned.mean_steps <= random_policy.mean_steps - 100, (learned.mean_steps, random_policy.mean_steps)
+def beats_the_random_policy(algorithm: str, steps: int, seed: int, random_policy, **overrides) -> tuple[bool, str]:
+    result = train(algorithm, steps=steps, seed=seed, progress=False, **overrides)
     assert result.record["step"].max() <= steps and len(result.record) > 0
+    learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
+    margin = (learned.success_rate >= random_policy.success_rate + 0.15
+              and learned.mean_steps <= random_policy.mean_steps - 100)
+    return margin, (f"seed {seed}: success {learned.success_rate:.3f} (random {random_policy.success_rate:.3f}), "
+                    f"mean steps {learned.mean_steps:.1f} (random {random_policy.mean_steps:.1f})")
+
+
+@pytest.mark.parametrize("algorithm, steps, workers", [("ddpg", 25_000, None), ("distributed_ddpg", 60_000, 16)])
+def test_variant_beats_the_random_policy_clearly(algorithm, steps, workers, random_policy):
+    margin, outcome = beats_the_random_policy(algorithm, steps, 0, random_policy, **({"workers": workers} if workers else {}))
+    assert margin, outcome
+
+
+def test_asynchronous_variant_beats_the_random_policy_clearly_with_one_of_three_seeds(random_policy):
+    outcomes = []
+    for seed in range(3):
+        margin, outcome = beats_the_random_policy("async_ddpg", 150_000, seed, random_policy, workers=4)
+        outcomes.append(outcome)
+        if margin:
+            return
+    pytest.fail("no seed beat the random policy clearly: " + "; ".join(outcomes))
