@@ -243,6 +243,12 @@ class ExperimentError(RuntimeError):
     """Some runs failed; every other run's record was written."""
 
 
+def _interruptible() -> None:
+    """Pool initialiser: SIGINT raises KeyboardInterrupt in a run even where the sweep was started
+    with SIGINT ignored (a background job), so that :func:`_stop` lets trainings checkpoint."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def _stop(pool: futures.ProcessPoolExecutor, grace: float = 10.0) -> None:
     """Stop the pool's runs now: SIGINT first, so that trainings save a last checkpoint and the
     parallel variants stop their workers, then SIGKILL what is left after ``grace`` seconds."""
@@ -268,9 +274,10 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     """
     profile = get_profile(profile) if isinstance(profile, str) else profile
     experiments = [experiment(name) for name in ([names] if isinstance(names, (str, Experiment)) else names)]
-    processes = processes or os.cpu_count() or 1
+    if processes is None:
+        processes = os.cpu_count() or 1
     if not (isinstance(processes, int) and processes > 0):
-        raise ValueError(f"processes={processes!r}; expected a positive int")
+        raise ValueError(f"processes={processes!r}; expected a positive int (or None: one per core)")
     specs = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
     pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
     if force:
@@ -280,8 +287,10 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
                disable=not progress)
     running: dict[futures.Future, RunSpec] = {}
+
     def new_pool() -> futures.ProcessPoolExecutor:
-        return futures.ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"))
+        return futures.ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=_interruptible)
 
     pool, broken = new_pool(), False
     try:

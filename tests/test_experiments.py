@@ -73,13 +73,20 @@ def test_ctrl_c_stops_the_sweep_and_its_processes(output):
     sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", "physical_distributed_ddpg",
                               "--profile", "smoke", "--set", "physical_steps=200000", "--set", "physical_runs=1"],
                              env={**os.environ, "REACHER_OUTPUT": str(output)}, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE, start_new_session=True)
+                             stderr=subprocess.PIPE, start_new_session=True,
+                             # a shell's background job ignores SIGINT, and its children inherit that
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(psutil.Process(sweep.pid).children(recursive=True)) < 4:
         time.sleep(0.1)  # the pool's process and the run's two workers (and the resource tracker)
     time.sleep(1.0)
     os.kill(sweep.pid, signal.SIGINT)  # the parent only, as a Jupyter interrupt does
-    _, stderr = sweep.communicate(timeout=30)
+    try:
+        _, stderr = sweep.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(sweep.pid, signal.SIGKILL)
+        sweep.communicate()
+        pytest.fail("the sweep did not stop within 30 s of SIGINT")
     assert sweep.returncode != 0 and b"interrupted: finished runs are kept" in stderr
     time.sleep(0.5)
     left = [p for p in psutil.process_iter(["pid", "status"])
@@ -131,8 +138,8 @@ def test_a_failing_run_is_reported_and_the_others_are_kept(output):
 def test_bad_arguments_are_clear_errors(output):
     with pytest.raises(ValueError, match=r"unknown experiment 'physical_dqn'; expected one of \["):
         run_experiments("physical_dqn", "smoke")
-    with pytest.raises(ValueError, match="processes=-1"):
-        run_experiments("reference_random", "smoke", processes=-1)
+    with pytest.raises(ValueError, match=r"processes=0; expected a positive int"):
+        run_experiments("reference_random", "smoke", processes=0)
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         run_experiments("reference_random", "huge")
 
