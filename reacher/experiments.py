@@ -182,7 +182,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     the training's checkpoint."""
     import torch
 
-    from reacher.evaluation import Evaluation, best_constant_action, evaluate_policy
+    from reacher.evaluation import best_constant_action, evaluate_policy
     from reacher.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
 
     config, seed = spec.config, spec.seed
@@ -221,10 +221,10 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
                          f"{[*DDPG_VARIANTS, 'inverse_model', 'random', 'constant', 'jacobian']}")
     tests = []
     for test in range(config["tests"]):
-        result: Evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test))
-        tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": result.episodes,
-                      "success_rate": result.success_rate, "mean_steps": result.mean_steps,
-                      "mean_return": result.mean_return})
+        evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test))
+        tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": evaluation.episodes,
+                      "success_rate": evaluation.success_rate, "mean_steps": evaluation.mean_steps,
+                      "mean_return": evaluation.mean_return})
     return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
             "seed": seed, "key": spec.key, "profile": profile, "config": config, **provenance(config["device"]),
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
