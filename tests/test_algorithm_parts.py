@@ -1,12 +1,13 @@
 """Unit tests of the pieces the DDPG variants are made of."""
 
+import copy
 import math
 
 import numpy as np
 import pytest
 import torch
 
-from reacher.algorithms.async_ddpg import n_step_returns
+from reacher.algorithms.async_ddpg import accumulate_gradients, n_step_returns
 from reacher.algorithms.ddpg import DDPG
 from reacher.exploration import OrnsteinUhlenbeckNoise
 from reacher.models import FINAL_LAYER_INIT, Actor, Critic, soft_update
@@ -21,6 +22,33 @@ def test_n_step_returns_are_discounted_sums_bootstrapped_at_the_end():
     np.testing.assert_allclose(returns.numpy(), [2.75, 3.5, 7.0])
     np.testing.assert_allclose(n_step_returns(rewards, 0.0, 0.97).numpy()[-1], 2.0)  # terminal: no bootstrap
 
+
+
+def test_asynchronous_gradients_raise_the_actors_q_and_lower_the_critics_loss():
+    """lst:asyncDDPGHogwild's dθ_Q and dθ_μ: a small step against them lowers Σ(R − Q)² + L2 and
+    raises ΣQ(s, μ(s)) under the critic they were computed with; the actor's term leaves dθ_Q alone."""
+    torch.manual_seed(0)
+    hp = Hyperparameters()
+    actor, critic = Actor(4, 2), Critic(4, 2)
+    states, actions, returns = torch.rand(5, 4) * 2 - 1, torch.rand(5, 2) * 2 - 1, torch.randn(5)
+
+    def critic_loss(network: Critic) -> torch.Tensor:
+        return ((returns - network(states, actions)) ** 2).sum() + hp.critic_l2 * network.output.weight.pow(2).sum()
+
+    expected_critic_gradients = torch.autograd.grad(critic_loss(critic), list(critic.parameters()))
+    accumulate_gradients(actor, critic, states, actions, returns, hp)
+    for parameter, expected in zip(critic.parameters(), expected_critic_gradients):
+        torch.testing.assert_close(parameter.grad, expected)
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in actor.parameters())
+
+    stepped_actor, stepped_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+    with torch.no_grad():
+        for network, source in ((stepped_actor, actor), (stepped_critic, critic)):
+            norm = torch.sqrt(sum(p.grad.pow(2).sum() for p in source.parameters()))
+            for new, old in zip(network.parameters(), source.parameters()):
+                new -= 1e-3 * old.grad / norm
+        assert critic_loss(stepped_critic) < critic_loss(critic)
+        assert critic(states, stepped_actor(states)).sum() > critic(states, actor(states)).sum()
 
 def test_soft_update_moves_targets_by_tau():
     torch.manual_seed(0)

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
-from reacher.models import soft_update
+from reacher.models import Actor, Critic, soft_update
 from reacher.profiles import Hyperparameters
 
 
@@ -30,6 +30,20 @@ def n_step_returns(rewards: torch.Tensor, bootstrap: float, gamma: float) -> tor
         running = float(rewards[i]) + gamma * running
         returns[i] = running
     return returns
+
+
+def accumulate_gradients(actor: Actor, critic: Critic, states: torch.Tensor, actions: torch.Tensor,
+                         returns: torch.Tensor, hp: Hyperparameters) -> None:
+    """Into the copies' ``.grad``: dθ_Q ← Σ_i ∇θ'_Q (R_i − Q(s_i, a_i; θ'_Q))² plus the L2 term, and
+    dθ_μ ← Σ_i ∇_a Q(s_i, μ(s_i; θ'_μ); θ'_Q) ∇θ'_μ μ(s_i; θ'_μ), as the gradient of −Q (a loss)."""
+    actor.zero_grad(set_to_none=True)
+    critic.zero_grad(set_to_none=True)
+    critic_loss = ((returns - critic(states, actions)) ** 2).sum() + hp.critic_l2 * critic.output.weight.pow(2).sum()
+    critic_loss.backward()
+    critic_gradients = [p.grad.clone() for p in critic.parameters()]
+    (-critic(states, actor(states)).sum()).backward()
+    for parameter, gradient in zip(critic.parameters(), critic_gradients):
+        parameter.grad = gradient  # the actor's loss must not move the critic
 
 
 def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer: torch.optim.Optimizer,
@@ -69,16 +83,7 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                     bootstrap = 0.0 if terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
                 states, actions, rewards = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
-                # accumulate dθ_Q ← ∇θ'_Q (R − Q(s_i, a_i; θ'_Q))² and dθ_μ ← ∇_a Q ∇θ'_μ μ over the buffer
-                actor.zero_grad(set_to_none=True)
-                critic.zero_grad(set_to_none=True)
-                critic_loss = ((returns - critic(states, actions)) ** 2).sum() \
-                    + hp.critic_l2 * critic.output.weight.pow(2).sum()
-                critic_loss.backward()
-                critic_gradients = [p.grad.clone() for p in critic.parameters()]
-                (-critic(states, actor(states)).sum()).backward()
-                for parameter, gradient in zip(critic.parameters(), critic_gradients):
-                    parameter.grad = gradient  # the actor's loss must not move the critic
+                accumulate_gradients(actor, critic, states, actions, returns, hp)  # dθ_Q, dθ_μ over the buffer
                 _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # async. update of θ_Q
                 _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)    # and of θ_μ
                 soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
