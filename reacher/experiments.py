@@ -189,6 +189,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     method, env_id = config["method"], config["env_id"]
     torch.set_num_threads(1)  # the pool gives each run its cores as processes, not as threads
     started = time.time()
+    source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
     learning, extra = None, {}
     if method in DDPG_VARIANTS:
         from reacher.training import ActorPolicy, train
@@ -226,7 +227,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
                       "success_rate": evaluation.success_rate, "mean_steps": evaluation.mean_steps,
                       "mean_return": evaluation.mean_return})
     return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
-            "seed": seed, "key": spec.key, "profile": profile, "config": config, **provenance(config["device"]),
+            "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
 
 
