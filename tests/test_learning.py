@@ -12,12 +12,14 @@ success / mean steps over 200 episodes, one value per seed):
   0.38, 0.38, 0.38 (8 of 10 beat the margin); in an earlier run of seeds 0–5: 3 of 6.
 
 The parallel variants' actors start still (μ ≈ 0: no success at all) and, following their critics,
-saturate their tanh into a corner of the action square within about 10 000 steps: their pre-tanh
-outputs reach 10 and more (measured after 150 000 steps: 8–38), where Adam, which normalises the vanishing gradient, stops pushing. A corner
-spins the arm: (1, 1) and (−1, −1) pass 38 % of the targets within 1000 steps (652 mean steps),
-(1, −1) and (−1, 1) only 14 % (872), which misses the margin. Which corner comes first is close to
-a coin, and without a replay memory an actor that saturated rarely leaves its corner again (4
-workers, 150 000 steps, seeds 0–5: 0.38, 0.38, 0.34, 0.14, 0.24, 0.05, the last one sharing the cores with another run; 16 workers, 100 000 steps:
+saturate their tanh into a corner of the action square within about 10 000 steps (distributed, 4
+workers, 10 000 steps, seeds 0–5: 0.385, 0.14, 0.385, 0.17, 0.07, 0.38). Adam, which normalises
+the vanishing gradient, pushes on until it is gone: the asynchronous actors that stayed in their
+corner for 150 000 steps have pre-tanh outputs of 11–13 on average (tanh′ ≈ 1e-9). A corner spins the arm: (1, 1) and (−1, −1) pass 38 % of the targets
+within 1000 steps (652 mean steps), (1, −1) and (−1, 1) only 14 % (872), which misses the margin.
+Which corner comes first is close to a coin, and without a replay memory an actor that saturated
+rarely leaves its corner again (asynchronous, 4 workers, 150 000 steps, seeds 0–5: 0.38, 0.38,
+0.34, 0.14, 0.24, 0.05, the last one sharing the cores with another run; 16 workers, 100 000 steps:
 0.38, 0.13). So the parallel variants' margin is the early one of SPEC §6, and their tests train
 several seeds one after another and ask one of them to beat it: a variant whose actor does not
 follow its critic stays still and misses with every seed; the asynchronous one misses 8 times in a
