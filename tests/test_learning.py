@@ -2,8 +2,8 @@
 its deterministic policy beats the uniformly random policy clearly, in success rate and in mean
 steps to the target, on the same 200 test episodes (random: 0.07 success, 957 mean steps).
 
-Budgets come from SPEC §6 and calibration runs on this 2-core machine, otherwise idle (test
-success / mean steps over 200 episodes, one value per seed):
+Budgets come from SPEC §6 and calibration runs (``bench/learning_margin.py``) on this 2-core
+machine, otherwise idle (test success / mean steps over 200 episodes, one value per seed):
 
 - baseline, 25 000 steps: 0.51 / 564 (deterministic on the CPU; SPEC's prototype: 0.28–0.52).
 - distributed, 16 workers, 60 000 steps, seeds 0–3: 0.38 / 652, 0.38 / 652, 0.58 / 527, 0.57 / 512,
