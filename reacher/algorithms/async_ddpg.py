@@ -40,10 +40,10 @@ def accumulate_gradients(actor: Actor, critic: Critic, states: torch.Tensor, act
     critic.zero_grad(set_to_none=True)
     critic_loss = ((returns - critic(states, actions)) ** 2).sum() + hp.critic_l2 * critic.output.weight.pow(2).sum()
     critic_loss.backward()
-    critic_gradients = [p.grad.clone() for p in critic.parameters()]
-    (-critic(states, actor(states)).sum()).backward()
-    for parameter, gradient in zip(critic.parameters(), critic_gradients):
-        parameter.grad = gradient  # the actor's loss must not move the critic
+    # only θ'_μ's gradients: the actor's loss must not move the critic (and skipping θ'_Q is cheaper)
+    actor_gradients = torch.autograd.grad(-critic(states, actor(states)).sum(), list(actor.parameters()))
+    for parameter, gradient in zip(actor.parameters(), actor_gradients):
+        parameter.grad = gradient
 
 
 def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer: torch.optim.Optimizer,
