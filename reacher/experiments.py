@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as futures
+import dataclasses
 import hashlib
 import json
 import multiprocessing
@@ -41,12 +42,17 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from reacher import paths
-from reacher.profiles import Profile, get_profile
+from reacher.profiles import Profile, get_hyperparameters, get_profile
 from reacher.reporting import write_atomic
 
 PLANAR, DART = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
+
+
+BUDGETS = {"physical": ("physical_runs", "physical_steps", "training_workers"),
+           "ablation": ("ablation_runs", "ablation_steps", "ablation_workers")}
+"""The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
 
 
 @dataclass(frozen=True)
@@ -62,14 +68,22 @@ class Experiment:
     policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
     env_id: str = PLANAR
     thesis_section: str = "6.1"
+    hyperparameters: tuple[tuple[str, Any], ...] = ()
+    """A DDPG variant's hyperparameters that differ from :class:`reacher.profiles.Hyperparameters`."""
+    budget: str = "physical"
+    """A DDPG variant's runs, steps and workers: a key of :data:`BUDGETS`."""
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
         if self.method in DDPG_VARIANTS:
-            protocol = {"runs": profile.physical_runs, "steps": profile.physical_steps, "tests": 1,
-                        "test_episodes": profile.test_episodes}
+            runs, steps, workers = (getattr(profile, field) for field in BUDGETS[self.budget])
+            protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": profile.test_episodes,
+                        "diagnostic_steps": profile.diagnostic_steps}
+            overrides = dict(self.hyperparameters)
             if self.method != "ddpg":
-                protocol["workers"] = profile.training_workers
+                protocol["workers"] = overrides["workers"] = workers
+            # every hyperparameter, so that changed defaults never reuse a stale run
+            protocol["hyperparameters"] = dataclasses.asdict(get_hyperparameters(**overrides))
             return protocol
         if self.method == "inverse_model":
             dart = self.env_id == DART
@@ -94,6 +108,30 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("reference_constant", "best constant action", "constant"),
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
 ]}
+
+ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
+                                 "actor_delay_steps": 0}
+"""The parallel variants' settings as wave 1 landed them: the cell every other cell changes."""
+ABLATION_CELLS: dict[str, tuple[str, dict[str, Any]]] = {
+    "landed": ("as landed (tanh, clipped action stored, OU from 0)", {}),
+    "unclipped": ("unclipped action stored", {"stored_action": "unclipped"}),
+    "linear": ("linear output, unclipped action stored", {"actor_output": "linear", "stored_action": "unclipped"}),
+    "ou_random": ("OU started from N(0, σ²)", {"ou_reset": "random"}),
+    "ou_fast": ("OU with dt = 1 (decorrelated in ≈ 7 steps)", {"ou_dt": 1.0}),
+    "critic_first": ("actor waits 10 000 steps", {"actor_delay_steps": 10_000}),
+    "keras_rl": ("keras-rl (unclipped stored, OU from N(0, σ²))", {"stored_action": "unclipped", "ou_reset": "random"}),
+}
+"""The ablation of the corner policies: cell → (label, what it changes in :data:`ABLATION_BASE`).
+Every cell names all the ablated settings, so a change of the defaults never changes a cell."""
+ABLATION_BASELINE_CELLS = ("landed", "keras_rl")
+"""The cells in which the DDPG baseline runs too, as the yardstick at the same budget."""
+
+for _variant in DDPG_VARIANTS:
+    for _cell, (_label, _changes) in ABLATION_CELLS.items():
+        if _variant != "ddpg" or _cell in ABLATION_BASELINE_CELLS:
+            EXPERIMENTS[f"ablation_{_variant}_{_cell}"] = Experiment(
+                f"ablation_{_variant}_{_cell}", _label, _variant, thesis_section="6.1, ablation",
+                hyperparameters=tuple({**ABLATION_BASE, **_changes}.items()), budget="ablation")
 
 
 @dataclass(frozen=True)
@@ -122,8 +160,14 @@ class RunSpec:
     def path(self, profile: str) -> Path:
         return paths.results_dir(profile) / self.experiment.name / self.filename
 
-    def checkpoint(self, profile: str) -> Path:
-        return paths.results_dir(profile) / self.experiment.name / "checkpoints" / self.filename.replace(".json", ".pt")
+    def checkpoint(self, profile: str, stage: str = "") -> Path:
+        """Where the training in progress is kept; ``stage="early"``: the one that stops at the
+        diagnostic step."""
+        name = self.filename.replace(".json", f"-{stage}.pt" if stage else ".pt")
+        return paths.results_dir(profile) / self.experiment.name / "checkpoints" / name
+
+    def checkpoints(self, profile: str) -> list[Path]:
+        return [self.checkpoint(profile), self.checkpoint(profile, "early")]
 
     def __str__(self) -> str:
         return f"{self.experiment.name}/{self.filename}"
@@ -192,11 +236,9 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
     learning, extra = None, {}
     if method in DDPG_VARIANTS:
-        from reacher.training import ActorPolicy, train
+        from reacher.training import ActorPolicy
 
-        overrides = {"workers": config["workers"]} if "workers" in config else {}
-        result = train(method, env_id, steps=config["steps"], seed=seed, device=config["device"],
-                       checkpoint=spec.checkpoint(profile), progress=False, **overrides)
+        result, extra["diagnostics"] = _train_and_diagnose(spec, profile)
         learning = result.record.to_dict(orient="list")
         extra["training_wall_time"] = result.wall_time
         policy = ActorPolicy(result.actor)
@@ -231,12 +273,35 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
 
 
+def _train_and_diagnose(spec: RunSpec, profile: str) -> tuple[Any, dict[str, dict]]:
+    """Train a DDPG run up to its diagnostic step, diagnose its actor and critic
+    (:func:`reacher.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
+    there and diagnose again. The early stage keeps a checkpoint of its own until the run is
+    written, so that a resumed run diagnoses the same early networks."""
+    from reacher.algorithms.diagnostics import policy_diagnostics
+    from reacher.checkpoints import load_checkpoint, save_checkpoint
+    from reacher.training import train
+
+    config = spec.config
+    kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
+    early_steps = min(config["diagnostic_steps"], config["steps"])
+    checkpoint, early_checkpoint = spec.checkpoints(profile)
+    early = train(config["method"], config["env_id"], steps=early_steps, checkpoint=early_checkpoint, **kwargs)
+    diagnostics = {"early": {"step": early_steps, **policy_diagnostics(early.actor, early.critic)}}
+    if not checkpoint.exists():
+        save_checkpoint(checkpoint, load_checkpoint(early_checkpoint))
+    result = train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs)
+    diagnostics["final"] = {"step": config["steps"], **policy_diagnostics(result.actor, result.critic)}
+    return result, diagnostics
+
+
 def _compute_and_save(spec: RunSpec, profile: str) -> str:
     """Pool task: compute the run, write its record atomically, drop its checkpoint."""
     record = execute_run(spec, profile)
     path = spec.path(profile)
     write_atomic(path, json.dumps(record, indent=1) + "\n")
-    spec.checkpoint(profile).unlink(missing_ok=True)
+    for checkpoint in spec.checkpoints(profile):
+        checkpoint.unlink(missing_ok=True)
     return str(path)
 
 
@@ -283,7 +348,8 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
     if force:
         for spec in pending:
-            spec.checkpoint(profile.name).unlink(missing_ok=True)
+            for checkpoint in spec.checkpoints(profile.name):
+                checkpoint.unlink(missing_ok=True)
     failures: list[str] = []
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
                disable=not progress)

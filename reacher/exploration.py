@@ -6,22 +6,31 @@ import math
 
 import numpy as np
 
+from reacher.profiles import CHOICES
+
 
 class OrnsteinUhlenbeckNoise:
-    """x ← x + θ(μ − x)dt + σ√dt·𝒩(0, 1), per action dimension; ``reset()`` returns x to μ.
+    """x ← x + θ(μ − x)dt + σ√dt·𝒩(0, 1), per action dimension.
 
     keras-rl's ``OrnsteinUhlenbeckProcess`` with the thesis' settings θ = 0.15, μ = 0,
-    σ = 0.3, dt = 0.01. Its stationary standard deviation is σ/√(2θ) ≈ 0.55.
+    σ = 0.3, dt = 0.01. Its stationary standard deviation is σ/√(2θ) ≈ 0.55, reached only after
+    about 1/(θ·dt) ≈ 667 steps. ``reset()`` returns x to μ (``reset="zero"``, as Lillicrap et al.
+    and SB3) or draws it from 𝒩(μ, σ²) (``reset="random"``, keras-rl's ``reset_states``).
     """
 
     def __init__(self, size: int, theta: float = 0.15, sigma: float = 0.3, dt: float = 0.01, mu: float = 0.0,
-                 rng: np.random.Generator | None = None) -> None:
-        self.size, self.theta, self.sigma, self.dt, self.mu = size, theta, sigma, dt, mu
+                 rng: np.random.Generator | None = None, reset: str = "zero") -> None:
+        if reset not in CHOICES["ou_reset"]:
+            raise ValueError(f"OU reset={reset!r}; expected one of {CHOICES['ou_reset']}")
+        self.size, self.theta, self.sigma, self.dt, self.mu, self.reset_mode = size, theta, sigma, dt, mu, reset
         self.rng = rng if rng is not None else np.random.default_rng()
         self.state = np.full(size, mu, dtype=np.float64)
 
     def reset(self) -> None:
-        self.state[:] = self.mu
+        if self.reset_mode == "random":
+            self.state[:] = self.rng.normal(self.mu, self.sigma, self.size)
+        else:
+            self.state[:] = self.mu
 
     def sample(self) -> np.ndarray:
         self.state += self.theta * (self.mu - self.state) * self.dt + self.sigma * math.sqrt(self.dt) * self.rng.standard_normal(self.size)

@@ -1,6 +1,6 @@
 """Actor and critic of SPEC §3 (Lillicrap et al. 2015, whose structure the thesis reused).
 
-Actor: state → 400 → 300 → action (ReLU, tanh out). Critic: state → 400, the action joins at the
+Actor: state → 400 → 300 → action (ReLU; tanh out, or linear: ``Hyperparameters.actor_output``). Critic: state → 400, the action joins at the
 300-unit layer, → 1. Hidden layers keep PyTorch's default initialisation, which is Lillicrap's
 U(±1/√fan_in); the final layers are drawn from U(±3·10⁻³). Sizes come from
 :class:`reacher.profiles.Hyperparameters`.
@@ -13,6 +13,8 @@ from typing import Sequence
 import torch
 from torch import nn
 
+from reacher.profiles import CHOICES
+
 FINAL_LAYER_INIT = 3e-3
 
 
@@ -24,10 +26,14 @@ def _final_layer(inputs: int, outputs: int) -> nn.Linear:
 
 
 class Actor(nn.Module):
-    """μ(s): states (N, state_dim) → actions (N, action_dim) in [-1, 1]."""
+    """μ(s): states (N, state_dim) → actions (N, action_dim), in [-1, 1] with ``output="tanh"``;
+    with ``"linear"`` unbounded, and the environment clips them (keras-rl's Pendulum example)."""
 
-    def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300)) -> None:
+    def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300), output: str = "tanh") -> None:
         super().__init__()
+        if output not in CHOICES["actor_output"]:
+            raise ValueError(f"actor output={output!r}; expected one of {CHOICES['actor_output']}")
+        self.squash = output == "tanh"
         layers: list[nn.Module] = []
         width = state_dim
         for units in hidden:
@@ -37,7 +43,8 @@ class Actor(nn.Module):
         self.output = _final_layer(width, action_dim)
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.output(self.body(state)))
+        action = self.output(self.body(state))
+        return torch.tanh(action) if self.squash else action
 
 
 class Critic(nn.Module):

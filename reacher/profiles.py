@@ -79,6 +79,17 @@ class Profile:
     """Episodes of each of those tests (the thesis: 500)."""
     walltime_steps: int
     """Steps of the short trainings that time the asynchronous variant by number of workers."""
+    diagnostic_steps: int
+    """Step at which every DDPG run's actor and critic are diagnosed early in training (corner
+    saturation, the critic's ∂Q/∂a against the reward's), besides at its end."""
+
+    # Notebook 04, the ablation of the parallel variants' corner policies (not in the thesis).
+    ablation_runs: int
+    """Runs (seeds) of each cell of the ablation."""
+    ablation_steps: int
+    """Environment steps of each ablation run, all workers together."""
+    ablation_workers: int
+    """Workers of the parallel variants in the ablation."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -110,6 +121,10 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=2,
         dart_test_episodes=10,
         walltime_steps=1200,
+        diagnostic_steps=500,
+        ablation_runs=2,
+        ablation_steps=1500,
+        ablation_workers=2,
     ),
     "quick": Profile(
         name="quick",
@@ -139,6 +154,10 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=3,
         dart_test_episodes=500,
         walltime_steps=30000,
+        diagnostic_steps=2000,
+        ablation_runs=5,
+        ablation_steps=30000,
+        ablation_workers=4,
     ),
     "full": Profile(
         name="full",
@@ -168,6 +187,10 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=3,
         dart_test_episodes=500,
         walltime_steps=200000,
+        diagnostic_steps=2000,
+        ablation_runs=15,
+        ablation_steps=200000,
+        ablation_workers=16,
     ),
 }
 
@@ -201,9 +224,17 @@ class Hyperparameters:
     ou_theta: float = 0.15
     ou_sigma: float = 0.3
     ou_dt: float = 0.01
+    ou_reset: str = "zero"
+    """Where the exploration noise starts each episode: ``"zero"`` (μ) or ``"random"`` (𝒩(μ, σ²), keras-rl)."""
     # networks
     actor_hidden: tuple[int, ...] = (400, 300)
     critic_hidden: tuple[int, ...] = (400, 300)
+    actor_output: str = "tanh"
+    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips)."""
+    stored_action: str = "clipped"
+    """What the memory (replay or worker buffer) keeps of μ(s) + ε𝒩: ``"clipped"`` to [-1, 1], the
+    action the arm performs, or ``"unclipped"`` (keras-rl's, whose processor clips only for the
+    environment)."""
     # the distributed and the asynchronous variant
     workers: int = 16
     update_every: int = 5
@@ -212,13 +243,28 @@ class Hyperparameters:
     """The asynchronous variant clips each worker's accumulated gradients to this norm, and skips
     non-finite ones, before its lock-free update (as A3C did; without it, one of our quick runs
     diverged to NaN). The listing has no such line."""
+    actor_delay_steps: int = 0
+    """Global steps T during which the parallel variants' workers update only the critic (the
+    actor waits, like keras-rl's ``nb_steps_warmup_actor``)."""
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
+
+    def __post_init__(self) -> None:
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"hyperparameter {name}={getattr(self, name)!r}; expected one of {allowed}")
 
     def exploration_scale(self, worker: int) -> float:
         low, high = self.exploration_scales
         return low if self.workers == 1 else low + (high - low) * worker / (self.workers - 1)
 
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "ou_reset": ("zero", "random"),
+    "actor_output": ("tanh", "linear"),
+    "stored_action": ("clipped", "unclipped"),
+}
+"""The allowed values of the hyperparameters that are a choice between named settings."""
 
 THESIS_HYPERPARAMETERS = {
     "tau": "update rate for target networks τ",
@@ -250,8 +296,9 @@ def _replaced(config: Any, overrides: dict[str, Any], what: str) -> Any:
             value, ok = float(value), True
         if not ok:
             raise ValueError(f"{what} {key}={value!r} must be of type {expected.__name__}")
-        if expected in (int, float) and value <= 0 and key != "seed":
-            raise ValueError(f"{what} {key}={value!r} must be positive")
+        # counts whose default is 0 (a seed, a delay) may be 0; every other number must be positive
+        if expected in (int, float) and (value < 0 or (value == 0 and current != 0)):
+            raise ValueError(f"{what} {key}={value!r} must be {'non-negative' if current == 0 else 'positive'}")
         changes[key] = value
     return dataclasses.replace(config, **changes)
 

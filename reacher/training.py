@@ -1,4 +1,4 @@
-"""Training entry point, learning records, checkpoints and the test of a trained actor.
+"""Training entry point, learning records and the test of a trained actor.
 
     result = train("ddpg", "reacher/PlanarReacher-v0", steps=200_000, seed=0, device="auto",
                    checkpoint="runs/ddpg-0.pt")
@@ -10,8 +10,6 @@ started again with the same checkpoint path; one that finished returns its resul
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +34,7 @@ class TrainingResult:
 
     algorithm: str
     actor: nn.Module
+    critic: nn.Module
     record: pd.DataFrame
     hyperparameters: Hyperparameters
     steps: int
@@ -43,28 +42,10 @@ class TrainingResult:
     wall_time: float
 
 
-def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    """``torch.save`` through a temporary file and a rename: a checkpoint is whole or absent."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(handle)
-    try:
-        torch.save(state, temporary)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
-def load_checkpoint(path: Path | None) -> dict[str, Any] | None:
-    if path is None or not Path(path).exists():
-        return None
-    return torch.load(path, map_location="cpu", weights_only=False)
-
-
 class ActorPolicy:
-    """The deterministic policy μ(s) of a trained actor, for :func:`evaluate_policy`; its outputs
-    in [-1, 1] are scaled onto ``[low, high]`` of the environment's actions."""
+    """The deterministic policy μ(s) of a trained actor, for :func:`evaluate_policy`; its outputs,
+    clipped to [-1, 1] (a linear actor's are unbounded), are scaled onto ``[low, high]`` of the
+    environment's actions."""
 
     def __init__(self, actor: nn.Module, device: torch.device | str = "cpu", low: Any = -1.0, high: Any = 1.0) -> None:
         self.device = torch.device(device)
@@ -74,7 +55,8 @@ class ActorPolicy:
     @torch.no_grad()
     def __call__(self, observation: Any) -> np.ndarray:
         state = torch.as_tensor(np.asarray(observation), dtype=torch.float32, device=self.device)
-        return self.low + (self.actor(state).cpu().numpy() + 1.0) * 0.5 * (self.high - self.low)
+        action = self.actor(state).clamp(-1.0, 1.0).cpu().numpy()
+        return self.low + (action + 1.0) * 0.5 * (self.high - self.low)
 
 
 def evaluate_actor(actor: nn.Module, env_id: str = "reacher/PlanarReacher-v0", episodes: int = 100, seed: int = 10_000,
@@ -118,5 +100,5 @@ def train(algorithm: str, env_id: str = "reacher/PlanarReacher-v0", steps: int =
     record = agent.learn(steps, checkpoint=Path(checkpoint) if checkpoint else None, progress=progress,
                          checkpoint_every=checkpoint_every)
     frame = pd.DataFrame(record, columns=RECORD_COLUMNS)
-    return TrainingResult(algorithm, agent.actor_cpu(), frame, hyperparameters, steps, seed,
+    return TrainingResult(algorithm, agent.actor_cpu(), agent.critic_cpu(), frame, hyperparameters, steps, seed,
                           float(frame["wall_time"].max()) if len(frame) else 0.0)

@@ -11,7 +11,8 @@ import psutil
 import pytest
 import torch
 
-from reacher.training import load_checkpoint, train
+from reacher.checkpoints import load_checkpoint
+from reacher.training import train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: many checkpoint chances

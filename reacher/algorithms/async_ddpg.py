@@ -70,9 +70,9 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
         worker.noise.reset()
         episode_return, terminal = 0.0, False
         while True:                                                            # repeat
-            action = worker.act(actor, state)                                  # a_t = μ(s_t; θ'_μ) + ε𝒩
+            action, stored = worker.act(actor, state)                          # a_t = μ(s_t; θ'_μ) + ε𝒩
             next_state, reward, terminal, truncated, _ = worker.env.step(action)   # r_{t+1}, s_{t+1}
-            buffer.append((state, action, reward))                             # store (s_t, a_t, r_{t+1})
+            buffer.append((state, stored, reward))                             # store (s_t, a_t, r_{t+1})
             t += 1                                                             # t = t + 1
             step = worker.count_step()                                         # T = T + 1
             state, episode_return = next_state, episode_return + float(reward)
@@ -85,7 +85,8 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
                 accumulate_gradients(actor, critic, states, actions, returns, hp)  # dθ_Q, dθ_μ over the buffer
                 _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # async. update of θ_Q
-                _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)    # and of θ_μ
+                if worker.actor_learns():
+                    _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
                 soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
                 soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
                 actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ

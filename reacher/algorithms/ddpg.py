@@ -5,8 +5,9 @@ of 32, no updates in the first 1000 steps, one update of critic and actor per st
 networks soft-updated with τ after every update, Ornstein-Uhlenbeck noise reset at the start of
 each episode, MSE critic loss (plus the thesis' L2 penalty on the critic's output weights).
 
-Chosen (SPEC §3): reaching the target is terminal, the step limit is not (the target
-bootstraps there); the replay memory stores the noisy, clipped action.
+Chosen: reaching the target is terminal, the step limit is not (the target bootstraps there).
+The actor's output, what the memory stores and where the noise starts are hyperparameters
+(``actor_output``, ``stored_action``, ``ou_reset``; their docstrings say what was measured).
 
 Seeded runs on the CPU are reproducible exactly, across interruptions too: checkpoints are
 written between episodes and hold the networks, optimisers, replay memory, noise and every
@@ -30,7 +31,7 @@ from reacher.exploration import OrnsteinUhlenbeckNoise
 from reacher.models import Actor, Critic, soft_update
 from reacher.profiles import Hyperparameters
 from reacher.replay import ReplayBuffer
-from reacher.training import load_checkpoint, save_checkpoint
+from reacher.checkpoints import load_checkpoint, save_checkpoint
 
 
 class DDPG:
@@ -55,7 +56,7 @@ class DDPG:
         self.action_low = self.env.action_space.low.astype(np.float64)
         self.action_high = self.env.action_space.high.astype(np.float64)
         torch.manual_seed(seed)
-        self.actor = Actor(state_dim, action_dim, hp.actor_hidden).to(self.device)
+        self.actor = Actor(state_dim, action_dim, hp.actor_hidden, hp.actor_output).to(self.device)
         self.critic = Critic(state_dim, action_dim, hp.critic_hidden).to(self.device)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
@@ -63,7 +64,7 @@ class DDPG:
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.memory = ReplayBuffer(hp.replay_size, state_dim, action_dim, self.device, self.generator)
         self.noise = OrnsteinUhlenbeckNoise(action_dim, hp.ou_theta, hp.ou_sigma, hp.ou_dt,
-                                            rng=np.random.default_rng([seed, 1]))
+                                            rng=np.random.default_rng([seed, 1]), reset=hp.ou_reset)
         self.env.reset(seed=seed)  # seeds the environment's generator; episodes reset without a seed
         self.env.action_space.seed(seed)
         self.step = 0
@@ -73,15 +74,21 @@ class DDPG:
     def actor_cpu(self) -> Actor:
         return copy.deepcopy(self.actor).cpu().eval()
 
+    def critic_cpu(self) -> Critic:
+        return copy.deepcopy(self.critic).cpu().eval()
+
     @torch.no_grad()
-    def act(self, state: np.ndarray, explore: bool = True) -> np.ndarray:
-        """μ(s) plus the exploration noise, clipped to [-1, 1] (the actor's own scale)."""
+    def act(self, state: np.ndarray, explore: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """μ(s) plus the exploration noise: (the action performed, clipped to [-1, 1] on the actor's
+        own scale; the action the replay memory keeps, clipped or not as ``hp.stored_action`` says)."""
         if explore and self.hp.random_warmup and self.step < self.hp.warmup_steps:
-            return self.noise.rng.uniform(-1.0, 1.0, size=self.noise.size)
+            action = self.noise.rng.uniform(-1.0, 1.0, size=self.noise.size)
+            return action, action
         action = self.actor(torch.as_tensor(state, dtype=torch.float32, device=self.device)).cpu().numpy()
         if explore:
             action = action + self.noise.sample()
-        return np.clip(action, -1.0, 1.0)
+        clipped = np.clip(action, -1.0, 1.0)
+        return clipped, (clipped if self.hp.stored_action == "clipped" else action)
 
     def to_env_action(self, action: np.ndarray) -> np.ndarray:
         return self.action_low + (action + 1.0) * 0.5 * (self.action_high - self.action_low)
@@ -127,9 +134,9 @@ class DDPG:
                 state, _ = self.env.reset()
                 episode_return, length, terminated = 0.0, 0, False
                 while True:
-                    action = self.act(state)  # a_t = μ(s_t) + 𝒩_t
+                    action, stored = self.act(state)  # a_t = μ(s_t) + 𝒩_t
                     next_state, reward, terminated, truncated, _ = self.env.step(self.to_env_action(action))
-                    self.memory.add(state, action, reward, next_state, terminated)
+                    self.memory.add(state, stored, reward, next_state, terminated)
                     self.step += 1
                     if self.step > self.hp.warmup_steps:
                         self.update(*self.memory.sample(self.hp.batch_size))

@@ -34,12 +34,12 @@ def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperp
         worker.noise.reset()
         episode_return, terminal = 0.0, False
         while True:                                                            # repeat
-            action = worker.act(actor, state)                                  # a_t = μ(s_t; θ_μ) + ε𝒩
+            action, stored = worker.act(actor, state)                          # a_t = μ(s_t; θ_μ) + ε𝒩
             next_state, reward, terminal, truncated, _ = worker.env.step(action)   # r_{t+1}, s_{t+1}
             with torch.no_grad():                                              # R_t
                 s_next = torch.as_tensor(next_state, dtype=torch.float32)
                 bootstrap = 0.0 if terminal else float(critic_target(s_next, actor_target(s_next)))
-            buffer.append((state, action, reward + hp.gamma * bootstrap))      # store (s_t, a_t, R_t)
+            buffer.append((state, stored, reward + hp.gamma * bootstrap))      # store (s_t, a_t, R_t)
             if t % hp.update_every == 0 or terminal:
                 states, actions, returns = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
                 with lock:
@@ -49,11 +49,12 @@ def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperp
                     shared.critic_optimizer.zero_grad()
                     critic_loss.backward()
                     shared.critic_optimizer.step()
-                    # actor: Σ ∇_a Q(s_i, μ(s_i; θ_μ); θ_Q) ∇_θμ μ(s_i; θ_μ)
-                    actor_loss = -critic(states, actor(states)).sum()
-                    shared.actor_optimizer.zero_grad()
-                    actor_loss.backward()  # (the critic's gradients it leaves are zeroed before they are used)
-                    shared.actor_optimizer.step()
+                    if worker.actor_learns():
+                        # actor: Σ ∇_a Q(s_i, μ(s_i; θ_μ); θ_Q) ∇_θμ μ(s_i; θ_μ)
+                        actor_loss = -critic(states, actor(states)).sum()
+                        shared.actor_optimizer.zero_grad()
+                        actor_loss.backward()  # (the critic's gradients it leaves are zeroed before they are used)
+                        shared.actor_optimizer.step()
                     soft_update(critic_target, critic, hp.tau)                 # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
                     soft_update(actor_target, actor, hp.tau)                   # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
                 buffer.clear()                                                 # empty buffer

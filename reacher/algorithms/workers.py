@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 from reacher.exploration import OrnsteinUhlenbeckNoise
 from reacher.models import Actor, Critic
 from reacher.profiles import Hyperparameters
-from reacher.training import load_checkpoint, save_checkpoint
+from reacher.checkpoints import load_checkpoint, save_checkpoint
 
 
 class SharedAdam(torch.optim.Adam):
@@ -53,7 +53,7 @@ class SharedNetworks:
 
     def __init__(self, state_dim: int, action_dim: int, hp: Hyperparameters, seed: int) -> None:
         torch.manual_seed(seed)
-        self.actor = Actor(state_dim, action_dim, hp.actor_hidden)
+        self.actor = Actor(state_dim, action_dim, hp.actor_hidden, hp.actor_output)
         self.critic = Critic(state_dim, action_dim, hp.critic_hidden)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         for network in (self.actor, self.critic, self.actor_target, self.critic_target):
@@ -93,15 +93,17 @@ class WorkerContext:
         self.env = make_env(env_id, env_kwargs, hp)
         self.env.reset(seed=seed * 1000 + rank)
         self.noise = OrnsteinUhlenbeckNoise(self.env.action_space.shape[0], hp.ou_theta, hp.ou_sigma, hp.ou_dt,
-                                            rng=np.random.default_rng([seed, rank, 1]))
+                                            rng=np.random.default_rng([seed, rank, 1]), reset=hp.ou_reset)
         self.epsilon = hp.exploration_scale(rank)
         self.started = time.monotonic()
 
     @torch.no_grad()
-    def act(self, actor: nn.Module, state: np.ndarray) -> np.ndarray:
-        """μ(s) + ε𝒩, clipped to the action space [-1, 1]."""
-        action = actor(torch.as_tensor(state, dtype=torch.float32)).numpy()
-        return np.clip(action + self.epsilon * self.noise.sample(), -1.0, 1.0)
+    def act(self, actor: nn.Module, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """μ(s) + ε𝒩: (the action performed, clipped to the action space [-1, 1]; the action the
+        buffer keeps, clipped or not as ``hp.stored_action`` says)."""
+        action = actor(torch.as_tensor(state, dtype=torch.float32)).numpy() + self.epsilon * self.noise.sample()
+        clipped = np.clip(action, -1.0, 1.0)
+        return clipped, (clipped if self.hp.stored_action == "clipped" else action)
 
     def count_step(self) -> int:
         with self.counter.get_lock():
@@ -110,6 +112,10 @@ class WorkerContext:
 
     def done(self) -> bool:
         return self.counter.value >= self.total_steps
+
+    def actor_learns(self) -> bool:
+        """Past ``hp.actor_delay_steps``: until then only the critic is updated."""
+        return self.counter.value >= self.hp.actor_delay_steps
 
     def report(self, success: bool, episode_return: float, length: int, step: int, wall_time_offset: float) -> None:
         self.records.put([None, bool(success), float(episode_return), int(length), int(step),
@@ -219,6 +225,9 @@ class ParallelDDPG:
 
     def actor_cpu(self) -> nn.Module:
         return copy.deepcopy(self.networks.actor).eval()
+
+    def critic_cpu(self) -> nn.Module:
+        return copy.deepcopy(self.networks.critic).eval()
 
     def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
               checkpoint_every: float = 30.0) -> list[list]:
