@@ -45,13 +45,14 @@ from reacher import paths
 from reacher.profiles import Profile, get_hyperparameters, get_profile
 from reacher.reporting import write_atomic
 
-PLANAR, DART = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0"
+PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
 
 
 BUDGETS = {"physical": ("physical_runs", "physical_steps", "training_workers"),
-           "ablation": ("ablation_runs", "ablation_steps", "ablation_workers")}
+           "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
+           "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers")}
 """The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
 
 
@@ -107,6 +108,9 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("reference_random", "uniformly random policy", "random"),
     Experiment("reference_constant", "best constant action", "constant"),
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
+    # the external check (SPEC §5): our baseline on Gymnasium's MuJoCo reacher, free software now
+    Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
+               budget="mujoco"),
 ]}
 
 ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
@@ -119,11 +123,12 @@ ABLATION_CELLS: dict[str, tuple[str, dict[str, Any]]] = {
     "ou_random": ("OU started from N(0, σ²)", {"ou_reset": "random"}),
     "ou_fast": ("OU with dt = 1 (decorrelated in ≈ 7 steps)", {"ou_dt": 1.0}),
     "critic_first": ("actor waits 10 000 steps", {"actor_delay_steps": 10_000}),
+    "critic_alone": ("critic alone (the actor never moves)", {"actor_delay_steps": 10**9}),
     "keras_rl": ("keras-rl (unclipped stored, OU from N(0, σ²))", {"stored_action": "unclipped", "ou_reset": "random"}),
 }
 """The ablation of the corner policies: cell → (label, what it changes in :data:`ABLATION_BASE`).
 Every cell names all the ablated settings, so a change of the defaults never changes a cell."""
-ABLATION_BASELINE_CELLS = ("landed", "keras_rl")
+ABLATION_BASELINE_CELLS = ("landed", "keras_rl", "critic_alone")
 """The cells in which the DDPG baseline runs too, as the yardstick at the same budget."""
 
 for _variant in DDPG_VARIANTS:
@@ -274,7 +279,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
 
 
 def _train_and_diagnose(spec: RunSpec, profile: str) -> tuple[Any, dict[str, dict]]:
-    """Train a DDPG run up to its diagnostic step, diagnose its actor and critic
+    """Train a DDPG run on the planar reacher up to its diagnostic step, diagnose its actor and critic
     (:func:`reacher.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
     there and diagnose again. The early stage keeps a checkpoint of its own until the run is
     written, so that a resumed run diagnoses the same early networks."""
@@ -284,8 +289,10 @@ def _train_and_diagnose(spec: RunSpec, profile: str) -> tuple[Any, dict[str, dic
 
     config = spec.config
     kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
-    early_steps = min(config["diagnostic_steps"], config["steps"])
     checkpoint, early_checkpoint = spec.checkpoints(profile)
+    if config["env_id"] != PLANAR:  # the diagnostics need the planar arm's kinematics
+        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs), {}
+    early_steps = min(config["diagnostic_steps"], config["steps"])
     early = train(config["method"], config["env_id"], steps=early_steps, checkpoint=early_checkpoint, **kwargs)
     diagnostics = {"early": {"step": early_steps, **policy_diagnostics(early.actor, early.critic)}}
     if not checkpoint.exists():

@@ -121,3 +121,35 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
     ax.legend()
     figure.tight_layout()
     return figure
+
+
+def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
+    """Per variant (rows), each cell's runs: their test mean steps beside the reference policies'
+    (``references``: label → mean steps, drawn as lines), and the critic's sign agreement with
+    ∂r/∂a early in training (open) and at the end (filled), beside the 50 % of chance."""
+    variants = list(dict.fromkeys(runs["variant"]))
+    figure, axes = plt.subplots(len(variants), 2, figsize=(12, 3.2 * len(variants)), squeeze=False)
+    for row, variant in zip(axes, variants):
+        part = runs[runs["variant"] == variant]
+        cells = list(dict.fromkeys(part["cell"]))
+        where = {cell: i for i, cell in enumerate(cells)}
+        x = part["cell"].map(where).to_numpy(dtype=float)
+        jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(part))
+        row[0].scatter(x + jitter, part["mean_steps"], c=np.where(part["at corner"], "tab:red", "tab:blue"), s=18)
+        for (label, steps), style in zip(references.items(), ("--", ":", "-.", "-")):
+            row[0].axhline(steps, color="grey", linestyle=style, linewidth=1, label=f"{label} ({steps:.0f})")
+        row[0].set_ylabel("test mean steps")
+        row[0].set_title(f"{variant}: red = ends at a corner")
+        row[0].legend(fontsize=7, loc="lower right")
+        row[1].scatter(x - 0.1, part["early agreement"], facecolors="none", edgecolors="tab:blue", s=18,
+                       label=f"at step {int(part['early step'].iloc[0]):,}")
+        row[1].scatter(x + 0.1, part["agreement"], color="tab:blue", s=18, label="at the end")
+        row[1].axhline(0.5, color="grey", linestyle="--", linewidth=1)
+        row[1].set_ylabel("sign ∂Q/∂a = sign ∂r/∂a")
+        row[1].set_title(f"{variant}: the critic's action gradient")
+        row[1].legend(fontsize=7)
+        for ax in row:
+            ax.set_xticks(range(len(cells)))
+            ax.set_xticklabels(cells, rotation=25, ha="right", fontsize=7)
+    figure.tight_layout()
+    return figure

@@ -83,6 +83,11 @@ class Profile:
     """Step at which every DDPG run's actor and critic are diagnosed early in training (corner
     saturation, the critic's ∂Q/∂a against the reward's), besides at its end."""
 
+    mujoco_runs: int
+    """Runs of the DDPG baseline on Gymnasium's MuJoCo ``Reacher-v5`` (the external check, not in the thesis)."""
+    mujoco_steps: int
+    """Environment steps of each of those runs (published figures: 1 000 000)."""
+
     # Notebook 04, the ablation of the parallel variants' corner policies (not in the thesis).
     ablation_runs: int
     """Runs (seeds) of each cell of the ablation."""
@@ -121,9 +126,11 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=2,
         dart_test_episodes=10,
         walltime_steps=1200,
+        mujoco_runs=1,
+        mujoco_steps=600,
         diagnostic_steps=500,
-        ablation_runs=2,
-        ablation_steps=1500,
+        ablation_runs=1,
+        ablation_steps=1000,
         ablation_workers=2,
     ),
     "quick": Profile(
@@ -154,6 +161,8 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=3,
         dart_test_episodes=500,
         walltime_steps=30000,
+        mujoco_runs=3,
+        mujoco_steps=100000,
         diagnostic_steps=2000,
         ablation_runs=5,
         ablation_steps=30000,
@@ -187,6 +196,8 @@ PROFILES: dict[str, Profile] = {
         dart_inverse_tests=3,
         dart_test_episodes=500,
         walltime_steps=200000,
+        mujoco_runs=5,
+        mujoco_steps=1000000,
         diagnostic_steps=2000,
         ablation_runs=15,
         ablation_steps=200000,
@@ -224,17 +235,19 @@ class Hyperparameters:
     ou_theta: float = 0.15
     ou_sigma: float = 0.3
     ou_dt: float = 0.01
-    ou_reset: str = "zero"
-    """Where the exploration noise starts each episode: ``"zero"`` (μ) or ``"random"`` (𝒩(μ, σ²), keras-rl)."""
+    ou_reset: str = "random"
+    """Where the exploration noise starts each episode: ``"random"``, drawn from 𝒩(μ, σ²) as
+    keras-rl's ``OrnsteinUhlenbeckProcess.reset_states`` does, or ``"zero"`` (μ, as Lillicrap et
+    al. and Stable-Baselines3). The thesis does not say; keras-rl is its baseline's library."""
     # networks
     actor_hidden: tuple[int, ...] = (400, 300)
     critic_hidden: tuple[int, ...] = (400, 300)
     actor_output: str = "tanh"
     """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips)."""
-    stored_action: str = "clipped"
-    """What the memory (replay or worker buffer) keeps of μ(s) + ε𝒩: ``"clipped"`` to [-1, 1], the
-    action the arm performs, or ``"unclipped"`` (keras-rl's, whose processor clips only for the
-    environment)."""
+    stored_action: str = "unclipped"
+    """What the memory (replay or worker buffer) keeps of μ(s) + ε𝒩: ``"unclipped"``, as keras-rl's
+    DDPGAgent stores its ``recent_action`` and clips only on the way to the environment (thesis
+    5.1.1: the environment clips), or ``"clipped"`` to [-1, 1], the action the arm performs."""
     # the distributed and the asynchronous variant
     workers: int = 16
     update_every: int = 5
@@ -244,8 +257,8 @@ class Hyperparameters:
     non-finite ones, before its lock-free update (as A3C did; without it, one of our quick runs
     diverged to NaN). The listing has no such line."""
     actor_delay_steps: int = 0
-    """Global steps T during which the parallel variants' workers update only the critic (the
-    actor waits, like keras-rl's ``nb_steps_warmup_actor``)."""
+    """Steps (the global T of the parallel variants) during which only the critic is updated and
+    the actor waits, like keras-rl's ``nb_steps_warmup_actor`` beyond ``warmup_steps``."""
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
 
@@ -275,6 +288,24 @@ THESIS_HYPERPARAMETERS = {
     "max_episode_steps": "maximum number of steps per episode",
 }
 """tab:hyperparameters: field of :class:`Hyperparameters` → the thesis' wording."""
+
+HYPERPARAMETER_SOURCES: dict[str, str] = {
+    **{name: "thesis (tab:hyperparameters)" for name in THESIS_HYPERPARAMETERS},
+    **{name: "keras-rl's DDPGAgent (the thesis' baseline)" for name in
+       ("replay_size", "batch_size", "warmup_steps", "ou_theta", "ou_sigma", "ou_dt")},
+    "random_warmup": "Stable-Baselines3's learning_starts (off: keras-rl)",
+    "actor_hidden": "Lillicrap et al. 2015 (the thesis' figure is lost)",
+    "critic_hidden": "Lillicrap et al. 2015 (the thesis' figure is lost)",
+    "ou_reset": "open in the thesis; measured (notebook 04, ablation)",
+    "actor_output": "open in the thesis; measured (notebook 04, ablation)",
+    "stored_action": "open in the thesis; measured (notebook 04, ablation)",
+    "workers": "thesis (6.1: 16 threads)",
+    "update_every": "thesis (lst:asyncDDPG, lst:asyncDDPGHogwild)",
+    "max_gradient_norm": "ours (A3C's gradient clipping)",
+    "actor_delay_steps": "ours (keras-rl's nb_steps_warmup_actor); measured (notebook 04, ablation)",
+    "exploration_scales": "ours (A3C's per-thread exploration)",
+}
+"""Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
 
 def _replaced(config: Any, overrides: dict[str, Any], what: str) -> Any:

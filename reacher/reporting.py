@@ -42,12 +42,11 @@ def hyperparameter_table() -> pd.DataFrame:
     thesis' rows first, then the settings it left to keras-rl or to us."""
     import dataclasses
 
-    from reacher.profiles import THESIS_HYPERPARAMETERS, Hyperparameters
+    from reacher.profiles import HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters
 
     hp = Hyperparameters()
     rows = [(THESIS_HYPERPARAMETERS.get(f.name, f.name.replace("_", " ")), str(getattr(hp, f.name)),
-             "thesis (tab:hyperparameters)" if f.name in THESIS_HYPERPARAMETERS else "keras-rl / SPEC §3")
-            for f in dataclasses.fields(hp)]
+             HYPERPARAMETER_SOURCES[f.name]) for f in dataclasses.fields(hp)]
     rows.sort(key=lambda row: row[2] != "thesis (tab:hyperparameters)")
     return pd.DataFrame(rows, columns=["parameter", "value", "source"])
 
@@ -85,3 +84,35 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
         text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
         table[text] = table[text].fillna("")
     return table
+
+
+def diagnosed_runs(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per DDPG run with its test score and the diagnostics of its actor and critic early
+    in training and at its end (:func:`reacher.algorithms.diagnostics.policy_diagnostics`)."""
+    rows = []
+    for name, runs in records.items():
+        for record in runs:
+            early, final = record["diagnostics"]["early"], record["diagnostics"]["final"]
+            test = record["tests"][0]
+            rows.append({"experiment": name, "variant": record["config"]["method"], "cell": record["label"],
+                         "seed": record["seed"], "success_rate": test["success_rate"], "mean_steps": test["mean_steps"],
+                         "early step": early["step"], "early agreement": early["sign_agreement"],
+                         "early at corner": early["at_corner"], "agreement": final["sign_agreement"],
+                         "at corner": final["at_corner"], "corner share": final["corner_share"],
+                         "mean |pre-activation|": final["mean_abs_preactivation"]})
+    return pd.DataFrame(rows)
+
+
+def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per variant and cell of :func:`diagnosed_runs`: n, success in % (mean, SD), mean steps
+    (mean, SD), how many runs end at a corner of the action square, and the critic's sign
+    agreement with ∂r/∂a early and at the end (means)."""
+    grouped = runs.groupby(["variant", "cell"], sort=False)
+    return pd.DataFrame({
+        "n": grouped.size(),
+        "success %": 100 * grouped["success_rate"].mean(), "success SD": 100 * grouped["success_rate"].std(ddof=1),
+        "mean steps": grouped["mean_steps"].mean(), "steps SD": grouped["mean_steps"].std(ddof=1),
+        "at a corner early": grouped["early at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "at a corner at the end": grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "agreement early": grouped["early agreement"].mean(), "agreement at the end": grouped["agreement"].mean(),
+    }).reset_index()

@@ -59,9 +59,10 @@ def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer:
 
 
 def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                      shared: SharedNetworks, counter: Any, total_steps: int, records: Any, wall_time: float) -> None:
+                      shared: SharedNetworks, counter: Any, updates: Any, total_steps: int, records: Any,
+                      wall_time: float) -> None:
     """One actor thread of lst:asyncDDPGHogwild, line by line."""
-    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, total_steps, records)
+    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, updates, total_steps, records)
     actor, critic = copy.deepcopy(shared.actor), copy.deepcopy(shared.critic)  # θ'_μ, θ'_Q
     buffer: list[tuple] = []
     while not worker.done():                                                   # while T < T_max do
@@ -91,6 +92,7 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                 soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
                 actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
                 critic.load_state_dict(shared.critic.state_dict())
+                worker.count_update()
                 buffer.clear()                                                  # empty buffer
             if end:                                                             # until t > 1000 or terminal
                 break

@@ -110,9 +110,10 @@ class DDPG:
         for parameter in self.critic.parameters():
             parameter.requires_grad_(False)
         actor_loss = -self.critic(states, self.actor(states)).mean()
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        self.actor_optimizer.step()
+        if self.step > hp.actor_delay_steps:
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optimizer.step()
         for parameter in self.critic.parameters():
             parameter.requires_grad_(True)
         # targets: θ' ← τθ + (1 − τ)θ'

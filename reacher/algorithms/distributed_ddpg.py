@@ -21,12 +21,32 @@ from reacher.models import soft_update
 from reacher.profiles import Hyperparameters
 
 
+def locked_update(shared: SharedNetworks, states: torch.Tensor, actions: torch.Tensor, returns: torch.Tensor,
+                  hp: Hyperparameters, update_actor: bool = True) -> None:
+    """The update block of lst:asyncDDPG on one worker's buffer, called while holding the lock:
+    critic, then actor (against the critic just updated), then both targets."""
+    actor, critic = shared.actor, shared.critic
+    # critic: Σ ∇_θQ (R_i − Q(s_i, a_i; θ_Q))², plus the L2 term on its output weights
+    critic_loss = ((returns - critic(states, actions)) ** 2).sum() + hp.critic_l2 * critic.output.weight.pow(2).sum()
+    shared.critic_optimizer.zero_grad()
+    critic_loss.backward()
+    shared.critic_optimizer.step()
+    if update_actor:
+        # actor: Σ ∇_a Q(s_i, μ(s_i; θ_μ); θ_Q) ∇_θμ μ(s_i; θ_μ)
+        actor_loss = -critic(states, actor(states)).sum()
+        shared.actor_optimizer.zero_grad()
+        actor_loss.backward()  # (the critic's gradients it leaves are zeroed before they are used)
+        shared.actor_optimizer.step()
+    soft_update(shared.critic_target, critic, hp.tau)                          # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
+    soft_update(shared.actor_target, actor, hp.tau)                            # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+
+
 def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                            shared: SharedNetworks, counter: Any, total_steps: int, records: Any,
+                            shared: SharedNetworks, counter: Any, updates: Any, total_steps: int, records: Any,
                             wall_time: float, lock: Any) -> None:
     """One actor thread of lst:asyncDDPG, line by line."""
-    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, total_steps, records)
-    actor, critic, actor_target, critic_target = shared.actor, shared.critic, shared.actor_target, shared.critic_target
+    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, updates, total_steps, records)
+    actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
     buffer: list[tuple] = []
     while not worker.done():                                                   # while T < T_max do
         t = 0
@@ -43,20 +63,8 @@ def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperp
             if t % hp.update_every == 0 or terminal:
                 states, actions, returns = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
                 with lock:
-                    # critic: Σ ∇_θQ (R_i − Q(s_i, a_i; θ_Q))², plus the L2 term on its output weights
-                    critic_loss = ((returns - critic(states, actions)) ** 2).sum() \
-                        + hp.critic_l2 * critic.output.weight.pow(2).sum()
-                    shared.critic_optimizer.zero_grad()
-                    critic_loss.backward()
-                    shared.critic_optimizer.step()
-                    if worker.actor_learns():
-                        # actor: Σ ∇_a Q(s_i, μ(s_i; θ_μ); θ_Q) ∇_θμ μ(s_i; θ_μ)
-                        actor_loss = -critic(states, actor(states)).sum()
-                        shared.actor_optimizer.zero_grad()
-                        actor_loss.backward()  # (the critic's gradients it leaves are zeroed before they are used)
-                        shared.actor_optimizer.step()
-                    soft_update(critic_target, critic, hp.tau)                 # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
-                    soft_update(actor_target, actor, hp.tau)                   # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+                    locked_update(shared, states, actions, returns, hp, worker.actor_learns())  # critic, actor, targets
+                worker.count_update()
                 buffer.clear()                                                 # empty buffer
             t += 1                                                             # t = t + 1
             step = worker.count_step()                                         # T = T + 1

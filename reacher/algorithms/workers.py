@@ -3,7 +3,8 @@ processes, and the parent that watches them, shows progress and writes checkpoin
 
 Python threads do not run in parallel under the GIL, so the thesis' "threads" are processes here
 (``spawn``), whose networks, target networks and Adam moments live in shared memory, as in
-PyTorch's A3C examples. The global step counter T is a shared integer.
+PyTorch's A3C examples. The global step counter T is a shared integer, and so is the number of
+updates that the workers made (Adam's step count must equal it: its state is shared too).
 """
 
 from __future__ import annotations
@@ -83,13 +84,15 @@ def make_env(env_id: str, env_kwargs: dict, hp: Hyperparameters) -> gym.Env:
 
 
 class WorkerContext:
-    """What a worker process needs: its environment, its noise 𝒩 and scale ε, and the counter T."""
+    """What a worker process needs: its environment, its noise 𝒩 and scale ε, the counter T and
+the count of updates."""
 
     def __init__(self, rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                 counter: Any, total_steps: int, records: Any) -> None:
+                 counter: Any, updates: Any, total_steps: int, records: Any) -> None:
         torch.set_num_threads(1)  # many workers share the cores; one thread each
         torch.manual_seed(seed * 1000 + rank)
-        self.rank, self.hp, self.counter, self.total_steps, self.records = rank, hp, counter, total_steps, records
+        self.rank, self.hp, self.counter, self.updates = rank, hp, counter, updates
+        self.total_steps, self.records = total_steps, records
         self.env = make_env(env_id, env_kwargs, hp)
         self.env.reset(seed=seed * 1000 + rank)
         self.noise = OrnsteinUhlenbeckNoise(self.env.action_space.shape[0], hp.ou_theta, hp.ou_sigma, hp.ou_dt,
@@ -109,6 +112,10 @@ class WorkerContext:
         with self.counter.get_lock():
             self.counter.value += 1
             return self.counter.value
+
+    def count_update(self) -> None:
+        with self.updates.get_lock():
+            self.updates.value += 1
 
     def done(self) -> bool:
         return self.counter.value >= self.total_steps
@@ -133,20 +140,21 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     """
     saved = load_checkpoint(checkpoint)
     records: list[list] = []
-    start_step, wall_time = 0, 0.0
+    start_step, start_updates, wall_time = 0, 0, 0.0
     if saved is not None:
         if saved["hyperparameters"] != hp:
             raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
         networks.load_state_dict(saved["networks"])
-        records, start_step, wall_time = saved["records"], saved["step"], saved["wall_time"]
+        records, start_step, start_updates, wall_time = saved["records"], saved["step"], saved["updates"], saved["wall_time"]
     context = mp.get_context("spawn")
-    counter = context.Value("q", start_step)
+    counter, updates = context.Value("q", start_step), context.Value("q", start_updates)
     episodes = context.Queue()
 
     def save() -> None:
         if checkpoint is not None:
             save_checkpoint(checkpoint, {"networks": networks.state_dict(), "records": records,
-                                         "step": min(counter.value, total_steps), "wall_time": elapsed(),
+                                         "step": min(counter.value, total_steps), "updates": updates.value,
+                                         "wall_time": elapsed(),
                                          "hyperparameters": hp})
 
     started = time.monotonic()
@@ -154,7 +162,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     if start_step >= total_steps:
         return records
     processes = [context.Process(target=worker, name=f"{name}-worker-{rank}", daemon=True,
-                                 args=(rank, env_id, env_kwargs, hp, seed, networks, counter, total_steps, episodes,
+                                 args=(rank, env_id, env_kwargs, hp, seed, networks, counter, updates, total_steps, episodes,
                                        wall_time, *extra_args))
                  for rank in range(hp.workers)]
     for process in processes:
