@@ -13,6 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import torch
+
 from reacher.evaluation import evaluate_policy
 from reacher.policies import RandomPolicy
 from reacher.training import evaluate_actor, train
@@ -26,6 +28,7 @@ if __name__ == "__main__":
     parser.add_argument("--steps", type=int, nargs="+", default=[10_000, 25_000], help="step counts to evaluate at")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
+    torch.set_num_threads(1)  # as the experiment runner: two calibrations side by side must not fight over threads
     overrides = {"workers": args.workers} if args.workers else {}
     random_policy = evaluate_policy(RandomPolicy(0), episodes=EPISODES, seed=SEED)
     print(f"random policy: {random_policy.success_rate:.3f} / {random_policy.mean_steps:.0f} steps")

@@ -1,5 +1,6 @@
 """The experiment runner: cached, atomic, resumable runs; failures that lose nothing; the tables."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -18,7 +19,9 @@ from reacher.experiments import (
 )
 from reacher.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 from reacher.policies import RandomPolicy
-from reacher.profiles import get_profile
+from reacher.algorithms.diagnostics import policy_diagnostics
+from reacher.profiles import Hyperparameters, get_profile
+from reacher.training import train
 from reacher.reporting import bootstrap_interval, score_summary
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
@@ -126,6 +129,23 @@ def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     assert len(record["tests"]) == 1 and record["tests"][0]["episodes"] == SMOKE.test_episodes
     assert 0.0 <= record["tests"][0]["success_rate"] <= 1.0 and 1 <= record["tests"][0]["mean_steps"] <= 1000
     assert not list((output / "results" / "smoke" / "physical_ddpg" / "checkpoints").glob("*.pt"))
+    # the diagnostics early in training are those of the same training stopped there (the baseline
+    # is deterministic), and the final ones are the final networks'
+    diagnostics = record["diagnostics"]
+    early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False)
+    assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps, **policy_diagnostics(early.actor, early.critic)}
+    assert diagnostics["final"]["step"] == SMOKE.physical_steps and 0 <= diagnostics["final"]["sign_agreement"] <= 1
+
+
+def test_a_runs_key_covers_every_hyperparameter():
+    base = run_specs("physical_ddpg", SMOKE)[0]
+    assert base.config["hyperparameters"] == dataclasses.asdict(Hyperparameters())
+    for change in (("gamma", 0.99), ("stored_action", "clipped"), ("actor_hidden", (64, 64))):
+        changed = Experiment("physical_ddpg", "DDPG baseline", "ddpg", hyperparameters=(change,))
+        assert run_specs(changed, SMOKE)[0].key != base.key, change
+    cell = run_specs("ablation_async_ddpg_linear", SMOKE)[0].config
+    assert (cell["workers"], cell["hyperparameters"]["workers"], cell["steps"]) == (SMOKE.ablation_workers,) * 2 + (SMOKE.ablation_steps,)
+    assert (cell["hyperparameters"]["actor_output"], cell["hyperparameters"]["ou_reset"]) == ("linear", "zero")
 
 
 def test_a_failing_run_is_reported_and_the_others_are_kept(output):

@@ -1,74 +1,82 @@
-"""Each DDPG variant learns: on the planar reacher with physical states, within a few CPU minutes,
-its deterministic policy beats the uniformly random policy clearly, in success rate and in mean
-steps to the target, on the same 200 test episodes (random: 0.07 success, 957 mean steps).
+"""Each DDPG variant learns, and no spinning arm passes for learning.
 
-Budgets come from SPEC §6 and calibration runs (``bench/learning_margin.py``) on this 2-core
-machine, otherwise idle (test success / mean steps over 200 episodes, one value per seed):
+A policy that turns both joints at full speed (a corner of the action square) passes some
+targets within 1000 steps without looking at them: on the 200 test episodes below, (1, 1) and
+(−1, −1) succeed in 38 % of them (652 mean steps), (1, −1) and (−1, 1) in 14 % (872); the best
+constant action of a grid search sweeps the disk and succeeds in about 93 % (about 350 mean
+steps); the uniformly random policy in 6 % (964). Mean steps count a failed episode as 1000.
 
-- baseline, 25 000 steps: 0.51 / 564 (deterministic on the CPU; SPEC's prototype: 0.28–0.52).
-- distributed, 16 workers, 60 000 steps, seeds 0–3: 0.38 / 652, 0.38 / 652, 0.58 / 527, 0.57 / 512,
-  and seed 0 once more, in a CI run: below the margin.
-- asynchronous, 4 workers, 10 000 steps, seeds 0–9: 0.40, 0.38, 0.145, 0.38, 0.425, 0.38, 0.165,
-  0.38, 0.38, 0.38 (8 of 10 beat the margin); in an earlier run of seeds 0–5: 3 of 6.
+- The baseline must reach in closed loop: fewer mean steps than the best constant action.
+- The distributed and the asynchronous variant cannot do that within CI's budget (see below and
+  notebook 04's ablation: their critics do not learn which way each joint should turn within
+  tens of thousands of steps, and their actors follow the untrained critic into a corner). Their
+  tests ask for a policy that beats every corner and the random policy: at least 50 mean steps
+  fewer than the best corner and 15 points more success than the random policy.
 
-The parallel variants' actors start still (μ ≈ 0: no success at all) and, following their critics,
-saturate their tanh into a corner of the action square within about 10 000 steps (distributed, 4
-workers, 10 000 steps, seeds 0–5: 0.385, 0.14, 0.385, 0.17, 0.07, 0.38). Adam, which normalises
-the vanishing gradient, pushes on until it is gone: the asynchronous actors that stayed in their
-corner for 150 000 steps have pre-tanh outputs of 11–13 on average (tanh′ ≈ 1e-9). A corner spins the arm: (1, 1) and (−1, −1) pass 38 % of the targets
-within 1000 steps (652 mean steps), (1, −1) and (−1, 1) only 14 % (872), which misses the margin.
-Which corner comes first is close to a coin, and without a replay memory an actor that saturated
-rarely leaves its corner again (asynchronous, 4 workers, 150 000 steps, seeds 0–5: 0.38, 0.38,
-0.34, 0.14, 0.24, 0.05, the last one sharing the cores with another run; 16 workers, 100 000 steps:
-0.38, 0.13). So the parallel variants' margin is the early one of SPEC §6, and their tests train
-several seeds one after another and ask one of them to beat it: a variant whose actor does not
-follow its critic stays still and misses with every seed; the asynchronous one misses 8 times in a
-row about once in 10 000 (11 of 16 calibration seeds passed), the distributed one 4 times about
-once in 600 (4 of 5). That each update moves the networks the right way is checked without chance
-in ``test_algorithm_parts``. The parallel variants are not reproducible step for step (their
-workers interleave as the scheduler likes); the baseline is.
+CALIBRATION
 """
 
+import numpy as np
 import pytest
 
-from reacher.evaluation import evaluate_policy
-from reacher.policies import RandomPolicy
+from reacher.evaluation import Evaluation, best_constant_action, evaluate_policy
+from reacher.policies import ConstantPolicy, RandomPolicy
 from reacher.training import evaluate_actor, train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 TEST_EPISODES, TEST_SEED = 200, 10_000
+CORNERS = [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]
+BASELINE_STEPS = 150_000
+PARALLEL_BUDGETS = [("distributed_ddpg", 30_000, 4, 10), ("async_ddpg", 30_000, 4, 10)]
+
+
+def evaluate(policy) -> Evaluation:
+    return evaluate_policy(policy, episodes=TEST_EPISODES, seed=TEST_SEED)
 
 
 @pytest.fixture(scope="module")
-def random_policy():
-    return evaluate_policy(RandomPolicy(0), episodes=TEST_EPISODES, seed=TEST_SEED)
+def references() -> dict[str, Evaluation]:
+    """The random policy, the four corners and the best constant action (a 21 × 21 grid search,
+    50 episodes per action) on the test episodes."""
+    best, _ = best_constant_action(21, 50, seed=0)
+    return {"random": evaluate(RandomPolicy(0)), "best constant": evaluate(ConstantPolicy(best)),
+            **{f"corner {corner}": evaluate(ConstantPolicy(np.array(corner, dtype=np.float32))) for corner in CORNERS}}
 
 
-def beats_the_random_policy(algorithm: str, steps: int, seed: int, random_policy, **overrides) -> tuple[bool, str]:
-    result = train(algorithm, steps=steps, seed=seed, progress=False, **overrides)
-    assert result.record["step"].max() <= steps and len(result.record) > 0
+def beats_every_corner_and_the_random_policy(learned: Evaluation, references: dict[str, Evaluation]) -> bool:
+    corners = min(evaluation.mean_steps for name, evaluation in references.items() if name.startswith("corner"))
+    return (learned.mean_steps <= corners - 50
+            and learned.success_rate >= references["random"].success_rate + 0.15)
+
+
+def outcome(seed: int, learned: Evaluation, references: dict[str, Evaluation]) -> str:
+    return (f"seed {seed}: success {learned.success_rate:.3f}, mean steps {learned.mean_steps:.1f} "
+            f"(best constant {references['best constant'].mean_steps:.1f}, random {references['random'].mean_steps:.1f}, "
+            f"corners {', '.join(f'{e.mean_steps:.0f}' for n, e in references.items() if n.startswith('corner'))})")
+
+
+def test_the_references_are_what_the_bars_assume(references):
+    """The bars stand where the docstring says; a spinning policy fails them, so the tests can fail."""
+    assert references["random"].success_rate < 0.1
+    assert all(not beats_every_corner_and_the_random_policy(references[f"corner {c}"], references) for c in CORNERS)
+    assert not beats_every_corner_and_the_random_policy(references["random"], references)
+    assert references["best constant"].success_rate > 0.85 and references["best constant"].mean_steps < 450
+    assert beats_every_corner_and_the_random_policy(references["best constant"], references)
+
+
+def test_baseline_reaches_in_fewer_steps_than_the_best_constant_action(references):
+    result = train("ddpg", steps=BASELINE_STEPS, seed=0, progress=False)
     learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
-    margin = (learned.success_rate >= random_policy.success_rate + 0.15
-              and learned.mean_steps <= random_policy.mean_steps - 100)
-    return margin, (f"seed {seed}: success {learned.success_rate:.3f} (random {random_policy.success_rate:.3f}), "
-                    f"mean steps {learned.mean_steps:.1f} (random {random_policy.mean_steps:.1f})")
+    assert learned.mean_steps < references["best constant"].mean_steps, outcome(0, learned, references)
 
 
-def test_baseline_beats_the_random_policy_clearly(random_policy):
-    margin, outcome = beats_the_random_policy("ddpg", 25_000, 0, random_policy)
-    assert margin, outcome
-
-
-@pytest.mark.parametrize("algorithm, steps, workers, seeds", [
-    ("distributed_ddpg", 60_000, 16, 4),
-    ("async_ddpg", 10_000, 4, 8),
-])
-def test_parallel_variant_beats_the_random_policy_clearly_with_one_of_its_seeds(algorithm, steps, workers, seeds,
-                                                                                random_policy):
+@pytest.mark.parametrize("algorithm, steps, workers, seeds", PARALLEL_BUDGETS)
+def test_parallel_variant_beats_every_corner_with_one_of_its_seeds(algorithm, steps, workers, seeds, references):
     outcomes = []
     for seed in range(seeds):
-        margin, outcome = beats_the_random_policy(algorithm, steps, seed, random_policy, workers=workers)
-        outcomes.append(outcome)
-        if margin:
+        result = train(algorithm, steps=steps, seed=seed, workers=workers, progress=False)
+        learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
+        outcomes.append(outcome(seed, learned, references))
+        if beats_every_corner_and_the_random_policy(learned, references):
             return
-    pytest.fail("no seed beat the random policy clearly: " + "; ".join(outcomes))
+    pytest.fail("no seed beat every corner and the random policy: " + "; ".join(outcomes))

@@ -159,3 +159,37 @@ def test_a_linear_actor_is_clipped_where_it_acts_and_stored_unclipped_when_asked
     assert get_hyperparameters(stored_action="clipped").stored_action == "clipped"
     with pytest.raises(ValueError, match="stored_action='both'; expected one of"):
         get_hyperparameters(stored_action="both")
+
+
+def test_the_diagnostics_tell_a_corner_from_a_reach_and_a_knowing_critic_from_a_blind_one():
+    from reacher.algorithms.diagnostics import actor_saturation, critic_sign_agreement, probe_states, reward_gradient
+    from reacher.models import Actor, Critic
+
+    torch.manual_seed(0)
+    states = probe_states(500)
+    corner = Actor(4, 2)
+    with torch.no_grad():
+        corner.output.bias.fill_(8.0)  # μ(s) = tanh(8) ≈ (1, 1) everywhere
+    saturation = actor_saturation(corner, states)
+    assert saturation["at_corner"] and saturation["corner"] == [1.0, 1.0] and saturation["corner_share"] == 1.0
+    assert not actor_saturation(Actor(4, 2), states)["at_corner"]  # a fresh actor: μ ≈ 0
+
+    class RewardCritic(torch.nn.Module):
+        """Q(s, a) = r(s, a) + c: knows exactly which way each joint should turn."""
+
+        def forward(self, s, a):
+            from reacher.envs.planar import MAX_DISTANCE_CHANGE, STEP_ANGLE, gripper_distance
+            from reacher.envs.task import reach_reward
+            angles, target = s[:, :2] * torch.pi, s[:, 2:]
+            return reach_reward(gripper_distance(angles, target), gripper_distance(angles + a * STEP_ANGLE, target),
+                                MAX_DISTANCE_CHANGE) + 3.0
+
+    actor = Actor(4, 2)
+    assert critic_sign_agreement(RewardCritic(), actor, states) == 1.0
+    flipped = critic_sign_agreement(lambda s, a: -RewardCritic()(s, a), actor, states)
+    assert flipped == 0.0
+    assert 0.4 < critic_sign_agreement(Critic(4, 2), actor, states) < 0.6  # an untrained critic: chance
+    # the analytic gradient: a small step along it raises the one-step reward
+    actions = torch.zeros(len(states), 2)
+    step = 1e-3 * torch.sign(reward_gradient(states, actions))
+    assert (RewardCritic()(states, step) > RewardCritic()(states, actions)).float().mean() > 0.99
