@@ -4,8 +4,10 @@
 
 Trains each seed once, resuming from a checkpoint at each listed step count, and evaluates the
 deterministic policy on the 200 episodes that ``tests/test_learning.py`` uses (seed 10 000), beside
-the uniformly random policy. Run it on an otherwise idle machine: the parallel variants' workers
-interleave as the scheduler likes, so what shares the cores changes their runs.
+the uniformly random policy. Resuming cuts an episode at each listed count, so a baseline run
+evaluated at several counts is not the test's single run: calibrate the test's own budget alone.
+The parallel variants' workers interleave as the scheduler likes, so what shares the cores
+changes their runs: calibrate on an idle machine and under load.
 """
 
 import argparse

@@ -140,7 +140,7 @@ def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
             row[0].axhline(steps, color="grey", linestyle=style, linewidth=1, label=f"{label} ({steps:.0f})")
         row[0].set_ylabel("test mean steps")
         row[0].set_title(f"{variant}: red = ends at a corner")
-        row[0].legend(fontsize=7, loc="lower right")
+        row[0].legend(fontsize=6, loc="best")
         row[1].scatter(x - 0.1, part["early agreement"], facecolors="none", edgecolors="tab:blue", s=18,
                        label=f"at step {int(part['early step'].iloc[0]):,}")
         row[1].scatter(x + 0.1, part["agreement"], color="tab:blue", s=18, label="at the end")

@@ -208,11 +208,15 @@ PROFILES: dict[str, Profile] = {
 
 @dataclass(frozen=True)
 class Hyperparameters:
-    """Hyperparameters of the three DDPG variants (SPEC §3).
+    """Hyperparameters of the three DDPG variants.
 
     The first six are the thesis' tab:hyperparameters; the baseline's others follow keras-rl's
     DDPGAgent, which the thesis used. Network sizes were only drawn in the thesis (the figures
-    are lost), so they are Lillicrap et al.'s (SPEC "Chosen").
+    are lost), so they are Lillicrap et al.'s. Where each value comes from:
+    :data:`HYPERPARAMETER_SOURCES`. The settings the thesis leaves open (``ou_reset``,
+    ``actor_output``, ``stored_action``, ``actor_delay_steps``) were measured in notebook 04's
+    ablation (quick profile: 5 seeds per cell, 30 000 steps, 4 workers): none of them takes the
+    parallel variants out of the corner policies, so the defaults are keras-rl's.
     """
 
     tau: float = 0.001
@@ -238,16 +242,25 @@ class Hyperparameters:
     ou_reset: str = "random"
     """Where the exploration noise starts each episode: ``"random"``, drawn from 𝒩(μ, σ²) as
     keras-rl's ``OrnsteinUhlenbeckProcess.reset_states`` does, or ``"zero"`` (μ, as Lillicrap et
-    al. and Stable-Baselines3). The thesis does not say; keras-rl is its baseline's library."""
+    al. and Stable-Baselines3). The thesis does not say. Measured (ablation, distributed DDPG):
+    0.29 success / 733 mean steps with ``"random"``, 0.48 / 653 with ``"zero"``, within the
+    spread of 5 seeds (SD 0.05 / 50 and 0.24 / 100); runs end at a corner either way."""
     # networks
     actor_hidden: tuple[int, ...] = (400, 300)
     critic_hidden: tuple[int, ...] = (400, 300)
     actor_output: str = "tanh"
-    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips)."""
+    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips). The thesis
+    never says "tanh"; keras-rl's DDPG example with Lillicrap's 400-300 networks ends in tanh, its
+    Pendulum example (16-unit networks) is linear. Measured (ablation, distributed DDPG): linear
+    with the unclipped action stored 0.35 / 705, tanh 0.35 / 708; a linear actor leaves the
+    action square instead (|μ| up to hundreds), and the runs end at a corner either way."""
     stored_action: str = "unclipped"
     """What the memory (replay or worker buffer) keeps of μ(s) + ε𝒩: ``"unclipped"``, as keras-rl's
     DDPGAgent stores its ``recent_action`` and clips only on the way to the environment (thesis
-    5.1.1: the environment clips), or ``"clipped"`` to [-1, 1], the action the arm performs."""
+    5.1.1: the environment clips), or ``"clipped"`` to [-1, 1], the action the arm performs.
+    Measured (ablation, distributed DDPG): unclipped 0.35 / 708, clipped 0.48 / 653, within the
+    spread of 5 seeds; unclipped storage delays the saturation (asynchronous, 2 000 steps: no
+    state saturated against 90–100 %) but does not prevent it."""
     # the distributed and the asynchronous variant
     workers: int = 16
     update_every: int = 5
@@ -258,7 +271,9 @@ class Hyperparameters:
     diverged to NaN). The listing has no such line."""
     actor_delay_steps: int = 0
     """Steps (the global T of the parallel variants) during which only the critic is updated and
-    the actor waits, like keras-rl's ``nb_steps_warmup_actor`` beyond ``warmup_steps``."""
+    the actor waits, like keras-rl's ``nb_steps_warmup_actor`` beyond ``warmup_steps``. Not in the
+    thesis' listings; measured (ablation, distributed DDPG, 10 000 steps of delay): 0.30 / 763:
+    the critic learns too little in the meantime for the actor to start better."""
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
 

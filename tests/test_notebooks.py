@@ -35,6 +35,7 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
             assert image.format == "PNG" and min(image.size) >= 100
     if path.stem == "04_physical_states":
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
+        check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
 
 
 def check_physical_states_table(csv):
@@ -50,6 +51,22 @@ def check_physical_states_table(csv):
     assert ((table["CI95 low"] <= table["mean"]) & (table["mean"] <= table["CI95 high"])).all()
     assert table.loc["DDPG baseline", "thesis mean"] == 49.40 and table.loc["inverse model, Dart", "thesis mean"] == 99.00
     assert table.loc["Jacobian controller", "mean"] > table.loc["uniformly random policy", "mean"]
+
+
+def check_ablation_table(csv):
+    """The ablation: one row per declared cell and variant, each with its runs, corners counted
+    out of them, and agreement shares."""
+    import pandas as pd
+
+    from reacher.experiments import ABLATION_BASELINE_CELLS, ABLATION_CELLS
+    from reacher.profiles import get_profile
+
+    table = pd.read_csv(csv)
+    runs = get_profile("smoke").ablation_runs
+    assert len(table) == 2 * len(ABLATION_CELLS) + len(ABLATION_BASELINE_CELLS)
+    assert (table["n"] == runs).all() and table["at a corner at the end"].str.endswith(f"/{runs}").all()
+    assert table[["agreement early", "agreement at the end"]].apply(lambda c: c.between(0, 1)).all().all()
+    assert set(table["variant"]) == {"ddpg", "distributed_ddpg", "async_ddpg"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
