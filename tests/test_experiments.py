@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from reacher import paths, thesis
+from reacher.envs.planar import STEP_ANGLE, forward_kinematics
 from reacher.evaluation import evaluate_policy
 from reacher.experiments import (
     EXPERIMENTS, Experiment, ExperimentError, load_records, run_experiments, run_specs, scores_table,
@@ -183,12 +184,20 @@ def test_bootstrap_interval_and_score_summary():
 def test_inverse_model_learns_to_reach_from_random_actions():
     data = collect_random_transitions("reacher/PlanarReacher-v0", episodes=100, seed=0)
     assert len(data) > 90_000 and np.abs(data.actions).max() <= 1.0
-    # the data are the environment's: a random action moves the gripper by at most 0.045
     model = train_inverse_model(data, batches=8000, batch_size=500, seed=0, device="cpu", progress=False)
     learned = evaluate_policy(InverseModelPolicy(model), episodes=200, seed=10_000)
     random = evaluate_policy(RandomPolicy(0), episodes=200, seed=10_000)
+    # at this budget it is not yet above the best constant action (0.365 success against 0.93)
     assert learned.success_rate >= random.success_rate + 0.2, (learned.success_rate, random.success_rate)
     assert learned.mean_steps <= random.mean_steps - 150, (learned.mean_steps, random.mean_steps)
+
+
+def test_inverse_model_data_pair_the_angles_before_with_the_gripper_after_each_action():
+    data = collect_random_transitions("reacher/PlanarReacher-v0", episodes=5, seed=3, max_episode_steps=40)
+    after = data.angles.astype(np.float64) * np.pi + data.actions * STEP_ANGLE  # the environment's step
+    np.testing.assert_allclose(data.gripper, forward_kinematics(after)[1], atol=1e-5)
+    before = forward_kinematics(data.angles.astype(np.float64) * np.pi)[1]
+    assert np.abs(data.gripper - before).max() > 0.01  # the gripper before the action would not pass
 
 
 def test_dart_transitions_read_the_fingertip_from_the_simulation():

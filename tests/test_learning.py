@@ -3,18 +3,24 @@
 A policy that turns both joints at full speed (a corner of the action square) passes some
 targets within 1000 steps without looking at them: on the 200 test episodes below, (1, 1) and
 (−1, −1) succeed in 38 % of them (652 and 654 mean steps), (1, −1) and (−1, 1) in 14 % (873,
-871); the best constant action of a 21 × 21 grid search, (1, 0.8), in 93.5 % (348); the
-uniformly random policy in 5.5 % (964). Mean steps count a failed episode as 1000.
+871); the best constant action of a 21 × 21 grid search (50 episodes per action) takes 393 mean
+steps; the uniformly random policy succeeds in 5.5 % (964). Mean steps count a failed episode as
+1000.
 
 The bars, and why they are where they are (calibrated with ``bench/learning_margin.py`` on this
 2-core machine, the hyperparameters' defaults, test success / mean steps over these episodes):
 
 - The baseline must beat every corner and the random policy: at least 50 mean steps fewer than
   the best corner, 15 points more success than random. Seed 0 after 100 000 steps: 0.605 / 433
-  (deterministic on the CPU, so it does not depend on how busy the machine is). A closed-loop
-  reach (fewer steps than the best constant action) comes later: 0.715 / 344 after 150 000
-  steps, 4 steps better than the best constant action, too thin a margin for a test, and 11 of
-  CI's minutes at 200 000.
+  on one torch thread. A seeded run on the CPU is reproducible only for a given number of
+  threads (after 3 000 steps the actors of a one- and a two-thread run differ by 2e-6, and the
+  trajectories then part): on two threads the same seed ends at 0.405 / 626 and misses. So the
+  test runs on one thread, as the calibration and the experiment runner do; it is then exact,
+  whatever the load. That one of the two trajectories misses says how close to the corners the
+  baseline still is at 100 000 steps. A closed-loop reach (fewer steps than the best constant
+  action) comes later: 0.715 / 344 after 150 000 steps (one thread), against the 348 of the
+  constant (1, 0.8) on these episodes: too thin a margin, and 200 000 steps would take 11 of
+  CI's minutes.
 - The distributed and the asynchronous variant cannot beat the corners within CI's budget:
   notebook 04's ablation (30 000 steps, 4 workers, 5 seeds per cell) found 2 of 26 distributed
   runs more than 50 steps better than the best corner; their critics do not learn which way the
@@ -34,6 +40,7 @@ checked without chance in ``test_algorithm_parts`` and ``test_parallel_ddpg``.
 
 import numpy as np
 import pytest
+import torch
 
 from reacher.evaluation import Evaluation, best_constant_action, evaluate_policy
 from reacher.policies import ConstantPolicy, RandomPolicy
@@ -87,7 +94,17 @@ def test_the_references_are_what_the_bars_assume(references):
     assert references["best constant"].success_rate > 0.85 and references["best constant"].mean_steps < 450
 
 
-def test_baseline_beats_every_corner_and_the_random_policy(references):
+@pytest.fixture
+def one_thread():
+    """Torch on one thread, as the calibration and the experiment runner: a seeded run on the CPU
+    is reproducible for a given number of threads, and only for it."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_baseline_beats_every_corner_and_the_random_policy(references, one_thread):
     result = train("ddpg", steps=BASELINE_STEPS, seed=0, progress=False)
     learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
     assert beats_every_corner_and_the_random_policy(learned, references), outcome(0, learned, references)
