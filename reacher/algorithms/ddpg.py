@@ -27,11 +27,11 @@ import torch
 from tqdm.auto import tqdm
 
 import reacher  # noqa: F401  (registers the environments)
+from reacher.checkpoints import load_checkpoint, save_checkpoint
 from reacher.exploration import OrnsteinUhlenbeckNoise
 from reacher.models import Actor, Critic, soft_update
 from reacher.profiles import Hyperparameters
 from reacher.replay import ReplayBuffer
-from reacher.checkpoints import load_checkpoint, save_checkpoint
 
 
 class DDPG:

@@ -22,10 +22,10 @@ import torch.multiprocessing as mp
 from torch import nn
 from tqdm.auto import tqdm
 
+from reacher.checkpoints import load_checkpoint, save_checkpoint
 from reacher.exploration import OrnsteinUhlenbeckNoise
 from reacher.models import Actor, Critic
 from reacher.profiles import Hyperparameters
-from reacher.checkpoints import load_checkpoint, save_checkpoint
 
 
 class SharedAdam(torch.optim.Adam):
@@ -85,7 +85,7 @@ def make_env(env_id: str, env_kwargs: dict, hp: Hyperparameters) -> gym.Env:
 
 class WorkerContext:
     """What a worker process needs: its environment, its noise 𝒩 and scale ε, the counter T and
-the count of updates."""
+    the count of updates."""
 
     def __init__(self, rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
                  counter: Any, updates: Any, total_steps: int, records: Any) -> None:
