@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Callable
 
 import gymnasium as gym
@@ -223,3 +224,25 @@ def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "re
     table = pd.DataFrame(rows, columns=["algorithm", "workers", "steps", "wall time (s)", "steps/s"])
     table["speed-up over the baseline"] = table["wall time (s)"].iloc[0] / table["wall time (s)"]
     return table
+
+
+def encoded_training_throughput(model_path: str | Path, steps: int, background_noise: bool = False,
+                                device: str = "cpu") -> pd.DataFrame:
+    """The DDPG baseline's steps/s on the physical states and on pixels encoded by the state model
+    at ``model_path`` (``reacher/EncodedPlanarReacher-v0``), in one call, each timed after its
+    warm-up when every step carries an update; and the ratio of the two."""
+    from reacher.algorithms.ddpg import DDPG
+    from reacher.profiles import Hyperparameters
+
+    hp = Hyperparameters()
+    rates = {}
+    for name, env_id, kwargs in (("physical states", "reacher/PlanarReacher-v0", {}),
+                                 ("encoded pixels", "reacher/EncodedPlanarReacher-v0",
+                                  {"model": str(model_path), "background_noise": background_noise})):
+        agent = DDPG(env_id, hp, seed=0, device=device, env_kwargs=kwargs)
+        agent.learn(hp.warmup_steps, progress=False)
+        start = time.perf_counter()
+        agent.learn(hp.warmup_steps + steps, progress=False)
+        rates[name] = steps / (time.perf_counter() - start)
+    return pd.DataFrame([{"observation": name, "steps/s": rate, "share of physical": rate / rates["physical states"]}
+                         for name, rate in rates.items()])

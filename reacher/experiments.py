@@ -42,17 +42,19 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from reacher import paths
-from reacher.profiles import Profile, get_hyperparameters, get_profile
+from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, get_profile
 from reacher.reporting import write_atomic
 
 PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
+ENCODED = "reacher/EncodedPlanarReacher-v0"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
 
 
 BUDGETS = {"physical": ("physical_runs", "physical_steps", "training_workers"),
            "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
-           "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers")}
+           "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
+           "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers")}
 """The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
 
 
@@ -65,14 +67,19 @@ class Experiment:
     label: str
     """Its row in the table (the thesis' wording where it has a row)."""
     method: str
-    """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, or a reference
-    policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
+    """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, ``"pretrain"`` (a
+    state model of thesis 6.2), or a reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
     env_id: str = PLANAR
     thesis_section: str = "6.1"
     hyperparameters: tuple[tuple[str, Any], ...] = ()
     """A DDPG variant's hyperparameters that differ from :class:`reacher.profiles.Hyperparameters`."""
     budget: str = "physical"
     """A DDPG variant's runs, steps and workers: a key of :data:`BUDGETS`."""
+    state_model: tuple[tuple[str, Any], ...] = ()
+    """A pretraining's model: ``kind``, ``background_noise`` and ``mean_removal``."""
+    representation: str = ""
+    """A DDPG variant on ``ENCODED``: the pretraining experiment whose models it observes through.
+    Its run ``i`` uses that experiment's run ``i // hybrid_runs`` (each model serves that many RL runs)."""
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
@@ -85,7 +92,16 @@ class Experiment:
                 protocol["workers"] = overrides["workers"] = workers
             # every hyperparameter, so that changed defaults never reuse a stale run
             protocol["hyperparameters"] = dataclasses.asdict(get_hyperparameters(**overrides))
+            if self.representation:
+                protocol["runs"] = runs * profile.pretrain_runs
+                protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
             return protocol
+        if self.method == "pretrain":
+            model = dict(self.state_model)
+            return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches,
+                    "memory": {"episodes": profile.memory_episodes, "heldout_episodes": profile.memory_heldout_episodes,
+                               "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]},
+                    "model_config": dataclasses.asdict(StateModelConfig())}
         if self.method == "inverse_model":
             dart = self.env_id == DART
             return {"runs": 1 if dart else profile.inverse_runs, "data_episodes": profile.inverse_episodes,
@@ -112,6 +128,27 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
                budget="mujoco"),
 ]}
+
+STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {
+    # tab:experimentsHybrid's rows in the thesis' order:
+    # name → (experiment, background enabled, model kind, background noise, mean removal)
+    "internal_background": ("internal model", "yes", "internal", True, False),
+    "internal_clean": ("internal model", "no", "internal", False, False),
+    "autoencoder_background": ("autoencoder w. physical states", "yes", "autoencoder", True, False),
+    "autoencoder_clean": ("autoencoder w. physical states", "no", "autoencoder", False, False),
+    "autoencoder_background_mean": ("autoencoder w. physical states", "yes (mean removal)", "autoencoder", True, True),
+    "forward_background": ("forward model w. physical states", "yes", "forward", True, False),
+    "forward_clean": ("forward model w. physical states", "no", "forward", False, False),
+}
+"""Thesis 6.2's state models: each is pretrained (``pretrain_<name>``) and the DDPG baseline learns
+on its output (``hybrid_<name>``); their label is "<experiment>, background <enabled>"."""
+for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.items():
+    _label = f"{_experiment}, background {_enabled}"
+    EXPERIMENTS[f"pretrain_{_name}"] = Experiment(
+        f"pretrain_{_name}", _label, "pretrain", thesis_section="6.2, pretraining",
+        state_model=(("kind", _kind), ("background_noise", _background), ("mean_removal", _mean)))
+    EXPERIMENTS[f"hybrid_{_name}"] = Experiment(
+        f"hybrid_{_name}", _label, "ddpg", ENCODED, "6.2", budget="hybrid", representation=f"pretrain_{_name}")
 
 ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
                                  "actor_delay_steps": 0}
@@ -147,6 +184,8 @@ class RunSpec:
     index: int
     seed: int
     config: dict = field(hash=False)
+    requires: tuple[RunSpec, ...] = field(default=(), hash=False)
+    """Runs whose records this one needs first (a DDPG run on a state model: its pretraining)."""
 
     @property
     def key(self) -> str:
@@ -174,6 +213,10 @@ class RunSpec:
     def checkpoints(self, profile: str) -> list[Path]:
         return [self.checkpoint(profile), self.checkpoint(profile, "early")]
 
+    def model_path(self, profile: str) -> Path:
+        """Where a pretraining run keeps its trained model, beside its record."""
+        return self.path(profile).with_suffix(".model.pt")
+
     def __str__(self) -> str:
         return f"{self.experiment.name}/{self.filename}"
 
@@ -194,10 +237,19 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     runs = protocol.pop("runs")
     # the parallel variants update shared CPU memory and the reference policies need no device:
     # their runs are the same whatever device is asked for
-    if declared.method not in ("ddpg", "inverse_model"):
+    if declared.method not in ("ddpg", "inverse_model", "pretrain"):
         device = "cpu"
     config = {"method": declared.method, "env_id": declared.env_id, "device": device, **protocol}
-    return [RunSpec(declared, i, profile.seed + i, config) for i in range(runs)]
+    if not declared.representation:
+        return [RunSpec(declared, i, profile.seed + i, config) for i in range(runs)]
+    # a run on a state model names its pretraining's key, so that a retrained model is a new run
+    models = run_specs(declared.representation, profile, device)
+    specs = []
+    for i in range(runs):
+        model = models[i // profile.hybrid_runs]
+        link = {"experiment": model.experiment.name, "seed": model.seed, "key": model.key}
+        specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, (model,)))
+    return specs
 
 
 def evaluation_seed(run_seed: int, test: int) -> int:
@@ -239,11 +291,18 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     torch.set_num_threads(1)  # the pool gives each run its cores as processes, not as threads
     started = time.time()
     source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
-    learning, extra = None, {}
+    learning, extra, env_kwargs = None, {}, {}
+    if method == "pretrain":
+        extra = _pretrain(spec, profile)
+        return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
+                "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
+                "started": started, "wall_time": time.time() - started, **extra, "tests": []}
+    if "representation" in config:
+        env_kwargs, extra["representation"] = _representation(spec, profile)
     if method in DDPG_VARIANTS:
         from reacher.training import ActorPolicy
 
-        result, extra["diagnostics"] = _train_and_diagnose(spec, profile)
+        result, extra["diagnostics"] = _train_and_diagnose(spec, profile, env_kwargs)
         learning = result.record.to_dict(orient="list")
         extra["training_wall_time"] = result.wall_time
         policy = ActorPolicy(result.actor)
@@ -269,7 +328,8 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
                          f"{[*DDPG_VARIANTS, 'inverse_model', 'random', 'constant', 'jacobian']}")
     tests = []
     for test in range(config["tests"]):
-        evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test))
+        evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test),
+                                     **env_kwargs)
         tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": evaluation.episodes,
                       "success_rate": evaluation.success_rate, "mean_steps": evaluation.mean_steps,
                       "mean_return": evaluation.mean_return})
@@ -278,7 +338,39 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
 
 
-def _train_and_diagnose(spec: RunSpec, profile: str) -> tuple[Any, dict[str, dict]]:
+def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
+    """A pretraining run: the memory (built once, shared by every model of its background), the
+    model trained and written beside the record, its held-out errors and loss curve."""
+    from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain, save_state_model
+
+    config = spec.config
+    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(profile) / "memories",
+                                              progress=False)
+    model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["model_config"].items()})
+    result = pretrain(config["kind"], memory, config["batches"], seed=spec.seed, device=config["device"],
+                      checkpoint=spec.checkpoint(profile), mean_removal=config["mean_removal"], config=model_config,
+                      progress=False)
+    save_state_model(result.model, spec.model_path(profile))
+    return {"model": spec.model_path(profile).name, "training_wall_time": result.wall_time,
+            "batches_per_second": result.batches_per_second, "memory": memory.spec.name,
+            "errors": heldout_errors(result.model, memory), "losses": result.losses.to_dict(orient="list")}
+
+
+def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The environment arguments of a run on a state model, and the link to its pretraining's record."""
+    (model,) = spec.requires
+    record = json.loads(model.path(profile).read_text())
+    path = model.model_path(profile)
+    if not path.exists():
+        raise FileNotFoundError(f"{model}'s record is there but its model {path.name} is not; "
+                                f"rerun {model.experiment.name} with force=True")
+    link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record["errors"],
+            "training_wall_time": record["training_wall_time"], "batches_per_second": record["batches_per_second"],
+            "final_losses": {name: values[-1] for name, values in record["losses"].items() if name != "batch"}}
+    return {"model": str(path), "background_noise": spec.config["background_noise"]}, link
+
+
+def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:
     """Train a DDPG run on the planar reacher up to its diagnostic step, diagnose its actor and critic
     (:func:`reacher.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
     there and diagnose again. The early stage keeps a checkpoint of its own until the run is
@@ -291,7 +383,8 @@ def _train_and_diagnose(spec: RunSpec, profile: str) -> tuple[Any, dict[str, dic
     kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
     checkpoint, early_checkpoint = spec.checkpoints(profile)
     if config["env_id"] != PLANAR:  # the diagnostics need the planar arm's kinematics
-        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs), {}
+        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint,
+                     env_kwargs=env_kwargs, **kwargs), {}
     early_steps = min(config["diagnostic_steps"], config["steps"])
     early = train(config["method"], config["env_id"], steps=early_steps, checkpoint=early_checkpoint, **kwargs)
     diagnostics = {"early": {"step": early_steps, **policy_diagnostics(early.actor, early.critic)}}
@@ -351,7 +444,8 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
         processes = os.cpu_count() or 1
     if not (isinstance(processes, int) and processes > 0):
         raise ValueError(f"processes={processes!r}; expected a positive int (or None: one per core)")
-    specs = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
+    requested = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
+    specs = list({str(spec): spec for spec in [r for spec in requested for r in spec.requires] + requested}.values())
     pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
     if force:
         for spec in pending:
@@ -370,14 +464,23 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     try:
         while pending or running:
             busy = sum(min(s.cores, processes) for s in running.values())
+            waiting_for = {str(s) for s in [*pending, *running.values()]}
             # start every pending run that fits into the free cores (a big one waits for an empty pool)
+            # and whose required runs are written
             for spec in list(pending) if not broken else []:
                 need = min(spec.cores, processes)
+                if any(str(r) in waiting_for for r in spec.requires):
+                    continue
+                if any(not r.path(profile.name).exists() for r in spec.requires):
+                    pending.remove(spec)
+                    failures.append(f"{spec}: its required run {', '.join(map(str, spec.requires))} failed")
+                    bar.update(1)
+                    continue
                 if busy + need <= processes:
                     running[pool.submit(_compute_and_save, spec, profile.name)] = spec
                     pending.remove(spec)
                     busy += need
-            done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED)
+            done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED) if running else (set(), set())
             for future in done:
                 spec = running.pop(future)
                 try:

@@ -153,3 +153,71 @@ def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
             ax.set_xticklabels(cells, rotation=25, ha="right", fontsize=7)
     figure.tight_layout()
     return figure
+
+
+def _draw_states(ax, states: np.ndarray, colour: str, label: str) -> None:
+    """The arm (base, elbow, gripper) and the target of physical states (angles/π, target x, y)."""
+    elbow, gripper = forward_kinematics(np.asarray(states[:2], dtype=np.float64) * math.pi)
+    ax.plot([0, elbow[0], gripper[0]], [0, elbow[1], gripper[1]], "-o", color=colour, lw=1.2, ms=2.5, label=label)
+    ax.plot(states[2], states[3], "x", color=colour, ms=7, mew=1.8)
+
+
+def state_predictions(frames: np.ndarray, true_states: np.ndarray, predicted: dict[str, np.ndarray]) -> Figure:
+    """Held-out frames (columns) with the true arm and target (green) and each model's prediction
+    drawn over them (one row per model, ``predicted``: label → (N, 4) states)."""
+    rows, columns = len(predicted), len(frames)
+    figure, axes = plt.subplots(rows, columns, figsize=(1.9 * columns, 2.0 * rows + 0.4), squeeze=False)
+    for row, (label, states) in enumerate(predicted.items()):
+        for column in range(columns):
+            ax = axes[row, column]
+            ax.imshow(frames[column], cmap="gray", vmin=0, vmax=255, extent=(-1, 1, -1, 1), interpolation="nearest")
+            _draw_states(ax, true_states[column], "tab:green", "true")
+            _draw_states(ax, states[column], "tab:red", "predicted")
+            ax.set_xlim(-1, 1)
+            ax.set_ylim(-1, 1)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if column == 0:
+                ax.set_ylabel(label, fontsize=7)
+    axes[0, 0].legend(loc="lower left", fontsize=6, framealpha=0.6)
+    figure.tight_layout()
+    return figure
+
+
+def reconstructions(frames: np.ndarray, mean_frame: np.ndarray, decoded: np.ndarray, mean_removal: bool) -> Figure:
+    """fig:fullAutoencoderPrediction's columns for each frame (a row): input, input − mean,
+    reconstruction, mean, reconstruction + mean. ``decoded`` is the decoder's output in [0, 1]
+    (centred where ``mean_removal``); without mean removal the two centred columns are empty."""
+    titles = ["input", "input − mean", "reconstruction", "mean", "reconstruction + mean"]
+    figure, axes = plt.subplots(len(frames), 5, figsize=(9, 1.9 * len(frames)), squeeze=False)
+    for row, (frame, output) in enumerate(zip(frames, decoded)):
+        x = frame.astype(np.float32) / 255.0
+        images = [x, x - mean_frame if mean_removal else None, output, mean_frame if mean_removal else None,
+                  output + mean_frame if mean_removal else None]
+        for column, image in enumerate(images):
+            ax = axes[row, column]
+            if image is not None:
+                centred = column in (1, 2) and mean_removal
+                ax.imshow(image, cmap="gray", vmin=-1 if centred else 0, vmax=1, interpolation="nearest")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if row == 0:
+                ax.set_title(titles[column], fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def pretraining_losses(curves: dict[str, pd.DataFrame]) -> Figure:
+    """Each pretraining's losses against its batches (log scale), one panel per loss."""
+    losses = sorted({c for frame in curves.values() for c in frame.columns if c != "batch"})
+    figure, axes = plt.subplots(1, len(losses), figsize=(5.5 * len(losses), 3.6), squeeze=False)
+    for ax, loss in zip(axes[0], losses):
+        for label, frame in curves.items():
+            if loss in frame:
+                ax.plot(frame["batch"], frame[loss], label=label, lw=1)
+        ax.set_yscale("log")
+        ax.set_xlabel("batch")
+        ax.set_title(f"{loss} loss")
+    axes[0, 0].legend(fontsize=7)
+    figure.tight_layout()
+    return figure

@@ -96,6 +96,20 @@ class Profile:
     ablation_workers: int
     """Workers of the parallel variants in the ablation."""
 
+    # Notebook 05 (thesis 6.2): state models pretrained on random-action frames, DDPG on their output.
+    memory_episodes: int
+    """Random-action episodes of 1000 steps that the state models learn from (the thesis: 1000)."""
+    memory_heldout_episodes: int
+    """Episodes more, held out, on which the models' errors are measured (the thesis: none)."""
+    pretrain_runs: int
+    """Pretrainings of each state model (the thesis: 2)."""
+    pretrain_batches: int
+    """Minibatches of 250 of each pretraining (the thesis: 100 000)."""
+    hybrid_runs: int
+    """DDPG runs on each pretrained model's output (the thesis: 3)."""
+    hybrid_steps: int
+    """Environment steps of each of those runs (the thesis does not say; full: 6.1's 1 600 000)."""
+
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
@@ -132,6 +146,12 @@ PROFILES: dict[str, Profile] = {
         ablation_runs=1,
         ablation_steps=1000,
         ablation_workers=2,
+        memory_episodes=2,
+        memory_heldout_episodes=1,
+        pretrain_runs=1,
+        pretrain_batches=20,
+        hybrid_runs=2,
+        hybrid_steps=1500,
     ),
     "quick": Profile(
         name="quick",
@@ -167,6 +187,12 @@ PROFILES: dict[str, Profile] = {
         ablation_runs=5,
         ablation_steps=30000,
         ablation_workers=4,
+        memory_episodes=1000,
+        memory_heldout_episodes=20,
+        pretrain_runs=1,
+        pretrain_batches=5000,
+        hybrid_runs=3,
+        hybrid_steps=150000,
     ),
     "full": Profile(
         name="full",
@@ -202,6 +228,12 @@ PROFILES: dict[str, Profile] = {
         ablation_runs=15,
         ablation_steps=200000,
         ablation_workers=16,
+        memory_episodes=1000,
+        memory_heldout_episodes=20,
+        pretrain_runs=2,
+        pretrain_batches=100000,
+        hybrid_runs=3,
+        hybrid_steps=1600000,
     ),
 }
 
@@ -285,6 +317,32 @@ class Hyperparameters:
     def exploration_scale(self, worker: int) -> float:
         low, high = self.exploration_scales
         return low if self.workers == 1 else low + (high - low) * worker / (self.workers - 1)
+
+
+@dataclass(frozen=True)
+class StateModelConfig:
+    """Sizes and training settings of the state models of thesis 6.2 (:mod:`reacher.representations`).
+
+    The thesis' architecture figures are lost; it names 2 convolutional layers and one fully
+    connected hidden layer for the internal model, a 30-unit code for the autoencoder and 10
+    sigmoid units for the forward model, and batches of 250. The filter counts and the hidden
+    width are ours, chosen by cost on a 2-core CPU (``bench/bench_state_models.py``): 2 × conv(16
+    filters, 5×5, stride 2) + 128 hidden units instead of the 32 filters and 200 units of our first
+    sketch keep the thesis' structure at a fraction of its cost per batch.
+    """
+
+    conv_filters: tuple[int, ...] = (16, 16)
+    kernel_size: int = 5
+    stride: int = 2
+    hidden: int = 128
+    """The internal and the forward model's fully connected hidden layer."""
+    latent: int = 30
+    """The autoencoder's code (SPEC: 30 units, as the thesis' full autoencoder in 6.3)."""
+    forward_code: int = 10
+    """The forward model's sigmoid layer that depends on the frame alone (the thesis: 10)."""
+    batch_size: int = 250
+    learning_rate: float = 1e-3
+    """Adam's (the thesis names Adam without its rate; Keras' default)."""
 
 
 CHOICES: dict[str, tuple[str, ...]] = {

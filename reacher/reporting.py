@@ -116,3 +116,39 @@ def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
         "at a corner at the end": grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
         "agreement early": grouped["early agreement"].mean(), "agreement at the end": grouped["agreement"].mean(),
     }).reset_index()
+
+
+def hybrid_summary(scores: pd.DataFrame, thesis_table: pd.DataFrame) -> pd.DataFrame:
+    """tab:experimentsHybrid: :func:`score_summary` of the runs on the state models (labels
+    "<experiment>, background <enabled>") beside the thesis' max and the mean, SD and min
+    computed from its raw scores (:func:`reacher.thesis.hybrid_thesis_table`)."""
+    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
+    return score_summary(scores, thesis[["experiment", "max", "mean", "SD", "min"]])
+
+
+def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per experiment: our raw scores (success in %, in run order), and the thesis' beside
+    them where ``thesis_table`` has the row (columns ``experiment``, ``background``, ``raw``)."""
+    ours = scores.groupby("label", sort=False)["success_rate"].apply(
+        lambda s: ", ".join(f"{100 * v:.0f}" for v in s)).rename("ours").reset_index().rename(columns={"label": "experiment"})
+    if thesis_table is None:
+        return ours
+    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
+    return ours.merge(thesis[["experiment", "raw"]].rename(columns={"raw": "thesis"}), on="experiment", how="left")
+
+
+def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per pretraining run: its model, held-out errors (angles in degrees on the circle,
+    the target as a share of the arm's reach, the autoencoder's reconstruction MSE), last losses,
+    batches per second and training time."""
+    rows = []
+    for name, runs in records.items():
+        for record in runs:
+            errors = record["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
+            rows.append({"model": record["label"], "run": record["run"], "kind": record["config"]["kind"],
+                         "batches": record["config"]["batches"], "shoulder error °": errors["shoulder_error_deg"],
+                         "elbow error °": errors["elbow_error_deg"], "target error (reach)": errors["target_error_reach"],
+                         "reconstruction MSE": errors.get("reconstruction_mse", float("nan")), **losses,
+                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+    return pd.DataFrame(rows)

@@ -33,3 +33,27 @@ PHYSICAL_STATES = pd.DataFrame(
 ASYNC_SPEEDUP = 5.0
 """Thesis 6.1: "the training of our asynchronous DDPG implementation is more than five times
 faster than the DDPG baseline" (16 workers; the machine is not stated)."""
+
+HYBRID_RAW_SCORES: dict[tuple[str, str], list[int]] = {
+    ("internal model", "yes"): [73, 65, 62, 52, 48, 2],
+    ("internal model", "no"): [63, 61, 55, 2, 1, 1],
+    ("autoencoder w. physical states", "yes"): [62, 59, 34, 28, 1, 0],
+    ("autoencoder w. physical states", "no"): [90, 3, 2, 2, 0, 0],
+    ("autoencoder w. physical states", "yes (mean removal)"): [89, 85, 82, 56, 1, 0],
+    ("forward model w. physical states", "yes"): [60, 60, 52, 0, 0, 0],
+    ("forward model w. physical states", "no"): [82, 50, 23, 1, 0, 0],
+}
+"""tab:rawScoresHybrid (success in % of each of the 6 runs per row: 2 pretrainings × 3 DDPG runs,
+100 test episodes each), keyed by tab:experimentsHybrid's (experiment, background enabled); the
+thesis prints only their max in tab:experimentsHybrid."""
+
+
+def hybrid_thesis_table() -> pd.DataFrame:
+    """tab:experimentsHybrid with the thesis' max and, computed from its six raw scores per row,
+    the mean, SD (n − 1) and min that it did not print."""
+    rows = []
+    for (experiment, background), raw in HYBRID_RAW_SCORES.items():
+        scores = pd.Series(raw, dtype=float)
+        rows.append({"experiment": experiment, "background": background, "max": scores.max(), "mean": scores.mean(),
+                     "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))})
+    return pd.DataFrame(rows)

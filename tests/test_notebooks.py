@@ -36,6 +36,8 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
     if path.stem == "04_physical_states":
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
         check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
+    if path.stem == "05_pretraining":
+        check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
 
 
 def check_physical_states_table(csv):
@@ -67,6 +69,28 @@ def check_ablation_table(csv):
     assert (table["n"] == runs).all() and table["at a corner at the end"].str.endswith(f"/{runs}").all()
     assert table[["agreement early", "agreement at the end"]].apply(lambda c: c.between(0, 1)).all().all()
     assert set(table["variant"]) == {"ddpg", "distributed_ddpg", "async_ddpg"}
+
+
+def check_hybrid_tables(tables):
+    """tab:experimentsHybrid's 7 rows with our spread beside the thesis' max (and its mean from its
+    raw scores); every pretrained model's held-out errors; the RL speed on encoded pixels."""
+    import pandas as pd
+
+    from reacher.profiles import get_profile
+
+    smoke = get_profile("smoke")
+    hybrid = pd.read_csv(tables / "experimentsHybrid.csv").set_index("experiment")
+    assert len(hybrid) == 7 and (hybrid["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
+    assert hybrid[["mean", "SD", "max", "min", "CI95 low", "CI95 high", "mean steps"]].notna().all().all()
+    assert hybrid.loc["autoencoder w. physical states, background no", "thesis max"] == 90
+    assert hybrid.loc["internal model, background yes", "thesis mean"] == pytest.approx(302 / 6)
+    raw = pd.read_csv(tables / "rawScoresHybrid.csv")
+    assert len(raw) == 7 and raw["thesis"].str.count(",").eq(5).all()
+    errors = pd.read_csv(tables / "statePredictionErrors.csv")
+    assert len(errors) == 7 and errors[["shoulder error °", "elbow error °", "target error (reach)"]].notna().all().all()
+    assert errors.query("kind == 'autoencoder'")["reconstruction MSE"].notna().all()
+    speed = pd.read_csv(tables / "encodedTrainingSpeed.csv")
+    assert list(speed["observation"]) == ["physical states", "encoded pixels"] and (speed["steps/s"] > 0).all()
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

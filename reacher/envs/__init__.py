@@ -7,7 +7,9 @@ __all__ = ["DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv", "registe
 
 
 def register_environments() -> None:
-    """Register ``reacher/PlanarReacher-v0`` and ``reacher/DartReacher-v0`` (idempotent)."""
+    """Register ``reacher/PlanarReacher-v0``, ``reacher/DartReacher-v0`` and
+    ``reacher/EncodedPlanarReacher-v0`` (the planar one seen through a state model of
+    :mod:`reacher.representations`, imported only when made) (idempotent)."""
     import gymnasium
 
     if "reacher/PlanarReacher-v0" not in gymnasium.registry:
@@ -18,3 +20,9 @@ def register_environments() -> None:
         )
     if "reacher/DartReacher-v0" not in gymnasium.registry:
         gymnasium.register(id="reacher/DartReacher-v0", entry_point="reacher.envs.dart:DartReacherEnv")
+    if "reacher/EncodedPlanarReacher-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="reacher/EncodedPlanarReacher-v0",
+            entry_point="reacher.representations.encoded:make_encoded_reacher",
+            vector_entry_point="reacher.representations.encoded:make_encoded_reacher_vec",
+        )
