@@ -57,3 +57,15 @@ def hybrid_thesis_table() -> pd.DataFrame:
         rows.append({"experiment": experiment, "background": background, "max": scores.max(), "mean": scores.mean(),
                      "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))})
     return pd.DataFrame(rows)
+
+PUBLISHED_MUJOCO_REACHER = pd.DataFrame(
+    [
+        ("DDPG (Fujimoto et al. 2018, TD3 paper, 'our DDPG')", "Reacher-v1", "1 000 000", -6.51, None),
+        ("TD3 (Fujimoto et al. 2018)", "Reacher-v1", "1 000 000", -3.60, None),
+        ("DDPG (Tianshou benchmark)", "Reacher-v2", "1 000 000", -3.3, 0.3),
+    ],
+    columns=["source", "environment", "steps", "return", "±"],
+)
+"""Published returns on Gymnasium's (formerly Gym's) MuJoCo reacher, the external check of our
+DDPG baseline (not in the thesis, which avoided MuJoCo as proprietary software): the mean return
+of test episodes (50 steps each) after 1 M training steps. v1, v2 and v5 share the task and reward."""
