@@ -115,7 +115,7 @@ class Experiment:
 
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
-    # tab:experimentsPhysicalStates, in the thesis' order, then the reference policies (SPEC §5)
+    # tab:experimentsPhysicalStates, in the thesis' order, then the reference policies (docs/design.md §5)
     Experiment("physical_inverse_model", "inverse model", "inverse_model"),
     Experiment("physical_ddpg", "DDPG baseline", "ddpg"),
     Experiment("physical_distributed_ddpg", "distributed DDPG", "distributed_ddpg"),
@@ -124,7 +124,7 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("reference_random", "uniformly random policy", "random"),
     Experiment("reference_constant", "best constant action", "constant"),
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
-    # the external check (SPEC §5): our baseline on Gymnasium's MuJoCo reacher, free software now
+    # the external check (docs/design.md §5): our baseline on Gymnasium's MuJoCo reacher, free software now
     Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
                budget="mujoco"),
 ]}
@@ -367,7 +367,7 @@ def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[s
     link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record["errors"],
             "training_wall_time": record["training_wall_time"], "batches_per_second": record["batches_per_second"],
             "final_losses": {name: values[-1] for name, values in record["losses"].items() if name != "batch"}}
-    return {"model": str(path), "background_noise": spec.config["background_noise"]}, link
+    return {"model": str(path), "background_noise": spec.config["background_noise"], "device": spec.config["device"]}, link
 
 
 def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:

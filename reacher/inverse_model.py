@@ -1,4 +1,4 @@
-"""The inverse model of thesis 6.1 (fig:modelExperimentAInverse, SPEC §4).
+"""The inverse model of thesis 6.1 (fig:modelExperimentAInverse, docs/design.md §4).
 
 It learns which action moved the gripper where: input the arm's angles before an action and the
 gripper's position after it, output the action. Its data are random actions from random starts;

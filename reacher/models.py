@@ -1,4 +1,4 @@
-"""Actor and critic of SPEC §3 (Lillicrap et al. 2015, whose structure the thesis reused).
+"""Actor and critic of docs/design.md §3 (Lillicrap et al. 2015, whose structure the thesis reused).
 
 Actor: state → 400 → 300 → action (ReLU; tanh out, or linear: ``Hyperparameters.actor_output``). Critic: state → 400, the action joins at the
 300-unit layer, → 1. Hidden layers keep PyTorch's default initialisation, which is Lillicrap's

@@ -337,7 +337,7 @@ class StateModelConfig:
     hidden: int = 128
     """The internal and the forward model's fully connected hidden layer."""
     latent: int = 30
-    """The autoencoder's code (SPEC: 30 units, as the thesis' full autoencoder in 6.3)."""
+    """The autoencoder's code (30 units, as the thesis' full autoencoder in 6.3; docs/design.md §4)."""
     forward_code: int = 10
     """The forward model's sigmoid layer that depends on the frame alone (the thesis: 10)."""
     batch_size: int = 250

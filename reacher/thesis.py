@@ -1,8 +1,8 @@
-"""Numbers we compare against: the thesis' tables and the calibration of SPEC §6.
+"""Numbers we compare against: the thesis' tables and the calibration of docs/design.md §6.
 
-The thesis' figures are lost, its tables survive (SPEC §4). SPEC §6 adds what a throwaway
-prototype of the same environment measured on a 2-core machine; it is a sanity check, not a
-target.
+The thesis' figures are lost, its tables survive (docs/design.md §4). Section 6 of the design
+notes adds what a throwaway prototype of the same environment measured on a 2-core machine; it is
+a sanity check, not a target.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ PROTOTYPE_REFERENCE_POLICIES = pd.DataFrame(
         ("best constant action", "90 % with (1, 0.37)", "≈ 400–500"),
         ("Jacobian controller", "100 %", "58"),
     ],
-    columns=["policy", "prototype success (SPEC §6)", "prototype mean steps (SPEC §6)"],
+    columns=["policy", "prototype success (design notes §6)", "prototype mean steps (design notes §6)"],
 )
 
 PHYSICAL_STATES = pd.DataFrame(

@@ -1,4 +1,4 @@
-"""The Dart reacher against the real DART engine (SPEC §2.2)."""
+"""The Dart reacher against the real DART engine (docs/design.md §2.2)."""
 
 import math
 

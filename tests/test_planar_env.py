@@ -1,4 +1,4 @@
-"""The planar reacher against the numbers of SPEC §2.1."""
+"""The planar reacher against the numbers of docs/design.md §2.1."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The reference policies measured on the real planar reacher (SPEC §6 gives a prototype's figures)."""
+"""The reference policies measured on the real planar reacher (docs/design.md §6 gives a prototype's figures)."""
 
 import numpy as np
 

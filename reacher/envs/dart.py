@@ -1,4 +1,4 @@
-"""The Dart reacher: thesis 5.1.2, "More Realistic Simulation with Dart" (SPEC §2.2).
+"""The Dart reacher: thesis 5.1.2, "More Realistic Simulation with Dart" (docs/design.md §2.2).
 
 The physics is DART's, through dartpy, replicating DartEnv/dart-env's ``reacher2d`` task (itself
 a copy of Gym's MuJoCo Reacher): two capsule links of 0.1 m (radius 0.01) with the fingertip at
@@ -14,7 +14,7 @@ the Gym reacher.)
 
 Like the thesis, the 11 observations of dart-env are reduced to the 4 of the planar reacher: the
 two joint angles (θ/π, wrapped into [-1, 1)) and the target position (x, y) in metres. The
-success distance is 0.025 (0.1 scaled by the reach ratio, SPEC "Chosen"), the reward the planar
+success distance is 0.025 (0.1 scaled by the reach ratio, docs/design.md, "Chosen"), the reward the planar
 one, normalised by the largest change of distance that one step can make (2 × 0.21: the
 fingertip stays on its disk), the episode is truncated after 1000 steps. As in the planar
 reacher, a target that starts within the success distance is drawn again.

@@ -1,4 +1,4 @@
-"""The planar reacher: thesis 5.1.1, "Simulation with Matplotlib" (SPEC §2.1).
+"""The planar reacher: thesis 5.1.1, "Simulation with Matplotlib" (docs/design.md §2.1).
 
 A two-segment arm in the square [-1, 1]² with its base at the origin. Each step turns the
 shoulder and the elbow by at most 2° (action a ∈ [-1, 1]², clipped). The reward is the thesis'
@@ -6,7 +6,7 @@ r = r_dist · r_ctrl with r_dist = exp(-d) and r_ctrl = d_old - d_new, divided b
 possible one-step change of d so that it lies in [-1, 1]. An episode succeeds (``terminated``)
 when the gripper is within 0.1 of the target and is ``truncated`` after 1000 steps.
 
-Choices the thesis leaves open (SPEC "Chosen"): segment lengths 0.45 and 0.45; angles reported
+Choices the thesis leaves open (docs/design.md, "Chosen"): segment lengths 0.45 and 0.45; angles reported
 as θ/π in [-1, 1); start angles uniform in [-π, π); the target uniform over the reachable disk,
 drawn again while it lies within the success distance of the start (an episode that is won
 before the first action measures nothing).
