@@ -7,7 +7,8 @@
 
 Each command first makes sure that ``.venv`` exists and holds exactly ``environment.txt`` and the
 package (editable), and that the Jupyter kernel "Python (reacher)" is registered for JupyterLab.
-The install is redone only when ``environment.txt`` or ``pyproject.toml`` change.
+The install is redone only when ``environment.txt``, ``pyproject.toml`` or this file change. The
+kernel lives inside ``.venv`` (``--sys-prefix``), so each clone has its own.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 PYTHON = VENV / "bin" / "python"
 STAMP = VENV / ".reacher-installed"
+INSTALL_INPUTS = ("environment.txt", "pyproject.toml", "dev.py")
+"""The install is redone when one of these changes."""
 
 
 def run(*command: str | Path) -> None:
@@ -32,7 +35,7 @@ def run(*command: str | Path) -> None:
 def setup() -> None:
     if sys.version_info < (3, 11):
         sys.exit(f"reacher needs Python 3.11 or newer; this is {sys.version.split()[0]}")
-    wanted = hashlib.sha256((ROOT / "environment.txt").read_bytes() + (ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    wanted = hashlib.sha256(b"".join((ROOT / name).read_bytes() for name in INSTALL_INPUTS)).hexdigest()
     if STAMP.exists() and STAMP.read_text() == wanted and PYTHON.exists():
         return
     if not PYTHON.exists():
@@ -40,7 +43,9 @@ def setup() -> None:
         venv.EnvBuilder(with_pip=True).create(VENV)
     run(PYTHON, "-m", "pip", "install", "--quiet", "-r", "environment.txt")
     run(PYTHON, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "-e", ".")
-    run(PYTHON, "-m", "ipykernel", "install", "--user", "--name", "reacher", "--display-name", "Python (reacher)")
+    # inside .venv, where this clone's JupyterLab and papermill look: a kernel in the user's global
+    # folder would point every clone at whichever clone registered it last
+    run(PYTHON, "-m", "ipykernel", "install", "--sys-prefix", "--name", "reacher", "--display-name", "Python (reacher)")
     STAMP.write_text(wanted)
 
 
