@@ -431,13 +431,25 @@ def _stop(pool: futures.ProcessPoolExecutor, grace: float = 10.0) -> None:
             process.join()
 
 
+BACKENDS = ("pool", "ray")
+
+
 def run_experiments(names: list[str | Experiment] | str, profile: str | Profile = "quick", processes: int | None = None,
-                    force: bool = False, device: str = "cpu", progress: bool = True) -> dict[str, list[dict]]:
+                    force: bool = False, device: str = "cpu", progress: bool = True, backend: str = "pool",
+                    address: str | None = None) -> dict[str, list[dict]]:
     """Compute the missing runs of the experiments ``names`` and return every run's record.
 
-    :param processes: size of the process pool (default: one per core)
+    :param processes: size of the process pool (default: one per core); with ``backend="ray"`` and
+        no ``address``, the CPUs of the local Ray instance started for the sweep
     :param force: rerun finished runs too (their records are replaced when the new ones finish)
+    :param backend: ``"pool"`` (spawned processes on this machine) or ``"ray"`` (Ray tasks, on a
+        local instance or on the cluster at ``address``; see :func:`_run_on_ray`)
+    :param address: a Ray cluster's address (``"HOST:PORT"`` or ``"auto"``), for ``backend="ray"``
     """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r}; expected one of {BACKENDS}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address={address!r} is for backend='ray', not {backend!r}")
     profile = get_profile(profile) if isinstance(profile, str) else profile
     experiments = [experiment(name) for name in ([names] if isinstance(names, (str, Experiment)) else names)]
     if processes is None:
@@ -454,6 +466,15 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     failures: list[str] = []
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
                disable=not progress)
+    if backend == "ray":
+        try:
+            if pending:  # a finished sweep is read back without starting Ray
+                _run_on_ray(pending, profile.name, processes if address is None else None, address, bar, failures)
+        finally:
+            bar.close()
+        if failures:
+            raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
+        return {declared.name: load_records(declared, profile, device) for declared in experiments}
     running: dict[futures.Future, RunSpec] = {}
 
     def new_pool() -> futures.ProcessPoolExecutor:
@@ -505,6 +526,87 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     return {declared.name: load_records(declared, profile, device) for declared in experiments}
 
 
+def _files_of(spec: RunSpec, profile: str) -> list[Path]:
+    """What a finished run leaves in the results folder: a pretraining's model, then its record."""
+    return ([spec.model_path(profile)] if spec.experiment.method == "pretrain" else []) + [spec.path(profile)]
+
+
+def _ray_task(spec: RunSpec, profile: str, inputs: dict[str, bytes]) -> dict[str, bytes]:
+    """A Ray task: put the files of the runs it requires into this machine's results folder,
+    compute the run, and return the files it made (relative path → bytes) for the driver to write."""
+    root = paths.results_dir(profile)
+    for relative, data in inputs.items():
+        if not (root / relative).exists():
+            write_atomic(root / relative, data)
+    record = execute_run(spec, profile)
+    write_atomic(spec.path(profile), json.dumps(record, indent=1) + "\n")
+    outputs = {str(path.relative_to(root)): path.read_bytes() for path in _files_of(spec, profile)}
+    for checkpoint in spec.checkpoints(profile):
+        checkpoint.unlink(missing_ok=True)
+    return outputs
+
+
+def _run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: str | None, bar: Any,
+                failures: list[str], grace: float = 10.0) -> None:
+    """The Ray backend: each pending run a Ray task asking for its cores (a parallel variant's
+    workers, at most a node's CPUs) and a GPU where its device is CUDA; a run starts when the runs
+    it requires are written. The tasks return their files and the driver writes them atomically
+    into its own results folder, so records land where the sweep was started, whichever machine
+    computed them. A task's checkpoints stay on the machine that ran it: a sweep interrupted and
+    started again resumes a run from its checkpoint where Ray places it on the same machine (or
+    where the machines share the results folder), and starts it anew otherwise. Ctrl-C cancels the
+    tasks (a training saves its checkpoint) and waits ``grace`` seconds for them."""
+    import ray
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        env = {"REACHER_OUTPUT": os.environ["REACHER_OUTPUT"]} if "REACHER_OUTPUT" in os.environ else {}
+        ray.init(address=address, num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": env} if env else None, logging_level="ERROR")
+    root = paths.results_dir(profile)
+    largest = max(node["Resources"].get("CPU", 1) for node in ray.nodes() if node["Alive"])
+    task = ray.remote(max_retries=0)(_ray_task)
+    running: dict[Any, RunSpec] = {}
+    try:
+        while pending or running:
+            waiting_for = {str(s) for s in [*pending, *running.values()]}
+            for spec in list(pending):
+                if any(str(r) in waiting_for for r in spec.requires):
+                    continue
+                pending.remove(spec)
+                if any(not r.path(profile).exists() for r in spec.requires):
+                    failures.append(f"{spec}: its required run {', '.join(map(str, spec.requires))} failed")
+                    bar.update(1)
+                    continue
+                inputs = {str(path.relative_to(root)): path.read_bytes() for r in spec.requires for path in _files_of(r, profile)}
+                gpus = 1 if str(spec.config.get("device", "cpu")).startswith("cuda") else 0
+                running[task.options(num_cpus=min(spec.cores, largest), num_gpus=gpus).remote(spec, profile, inputs)] = spec
+            if not running:
+                continue
+            done, _ = ray.wait(list(running), num_returns=1)
+            for ref in done:
+                spec = running.pop(ref)
+                try:
+                    outputs = ray.get(ref)
+                except ray.exceptions.RayTaskError as error:  # the run raised: report it, keep the others
+                    cause = error.cause if error.cause is not None else error
+                    failures.append(f"{spec}: {type(cause).__name__}: {cause}")
+                except ray.exceptions.RayError as error:  # its worker or node died
+                    failures.append(f"{spec}: its Ray task died ({type(error).__name__}); its checkpoint, if any, is kept")
+                else:
+                    for relative, data in outputs.items():  # the record last: it marks the run finished
+                        write_atomic(root / relative, data)
+                bar.update(1)
+    except BaseException:
+        for ref in running:
+            ray.cancel(ref)  # a KeyboardInterrupt inside the task: its training checkpoints
+        ray.wait(list(running), num_returns=len(running), timeout=grace)
+        raise
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
 def load_records(name: str | Experiment, profile: str | Profile = "quick", device: str = "cpu") -> list[dict]:
     """The finished runs of experiment ``name`` under ``profile`` (only those of its current
     protocol), in run order."""
@@ -540,6 +642,8 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--processes", type=int, default=None)
     run.add_argument("--force", action="store_true")
     run.add_argument("--device", default="cpu")
+    run.add_argument("--backend", default="pool", choices=BACKENDS, help="a process pool here, or Ray tasks")
+    run.add_argument("--address", default=None, help="the Ray cluster (HOST:PORT or auto) for --backend ray")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="replace one number of the profile, e.g. --set physical_runs=5")
     commands.add_parser("list", help="list the declared experiments")
@@ -556,7 +660,8 @@ def main(argv: list[str] | None = None) -> None:
                 raise ValueError(f"--set {item!r}; expected NAME=VALUE")
             overrides[name] = json.loads(value)
         profile = get_profile(args.profile, **overrides)
-        run_experiments(args.names, profile, args.processes, args.force, args.device)
+        run_experiments(args.names, profile, args.processes, args.force, args.device, backend=args.backend,
+                        address=args.address)
     except KeyboardInterrupt:
         sys.exit("interrupted: finished runs are kept, runs in progress resume from their checkpoints")
     except (ValueError, ExperimentError) as error:
