@@ -221,3 +221,32 @@ def pretraining_losses(curves: dict[str, pd.DataFrame]) -> Figure:
     axes[0, 0].legend(fontsize=7)
     figure.tight_layout()
     return figure
+
+
+def thesis_comparison(table: pd.DataFrame) -> Figure:
+    """For each thesis row (``reacher.appendix.comparison_table``), the thesis' mean (a cross) and
+    ours with its 95 % interval (a dot and a bar), one panel per section."""
+    sections = list(dict.fromkeys(table["section"]))
+    heights = [max(1.5, 0.42 * (table["section"] == s).sum()) for s in sections]
+    figure, axes = plt.subplots(len(sections), 1, figsize=(8.5, sum(heights) + 0.8), squeeze=False,
+                                gridspec_kw={"height_ratios": heights})
+    for ax, section in zip(axes[:, 0], sections):
+        rows = table[table["section"] == section].reset_index(drop=True)
+        y = np.arange(len(rows))[::-1]
+        ax.scatter(rows["thesis mean"], y, marker="x", color="tab:gray", s=40, label="thesis (mean)", zorder=3)
+        ours = rows["n"] > 0
+        low = (rows["mean"] - rows["CI95 low"]).fillna(0).clip(lower=0)
+        high = (rows["CI95 high"] - rows["mean"]).fillna(0).clip(lower=0)
+        ax.errorbar(rows["mean"][ours], y[ours], xerr=[low[ours], high[ours]], fmt="o", color="tab:blue", capsize=3,
+                    label="ours (mean, 95 % interval)", zorder=4)
+        for yi in y[~ours.to_numpy()]:
+            ax.text(100, yi, "no runs yet", va="center", ha="right", fontsize=7, color="tab:red")
+        ax.set_yticks(y)
+        ax.set_yticklabels(rows["experiment"], fontsize=7)
+        ax.set_xlim(-2, 102)
+        ax.set_title(f"thesis {section}", fontsize=9, loc="left")
+        ax.grid(axis="x", alpha=0.3)
+    axes[-1, 0].set_xlabel("test success (%)")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    figure.tight_layout()
+    return figure

@@ -69,3 +69,10 @@ PUBLISHED_MUJOCO_REACHER = pd.DataFrame(
 """Published returns on Gymnasium's (formerly Gym's) MuJoCo reacher, the external check of our
 DDPG baseline (not in the thesis, which avoided MuJoCo as proprietary software): the mean return
 of test episodes (50 steps each) after 1 M training steps. v1, v2 and v5 share the task and reward."""
+
+PIXELS_RAW_SCORES: dict[str, list[int]] = {
+    "full autoencoder": [25, 12, 8, 5, 3, 2],
+    "end-to-end asynchronous DDPG": [87],
+}
+"""Thesis 6.3: tab:rawScoresPixels (the full autoencoder, 2 pretrainings × 3 DDPG runs, 100 test
+episodes each) and the one end-to-end run of the asynchronous variant (500 test episodes)."""

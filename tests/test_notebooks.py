@@ -71,6 +71,29 @@ def check_ablation_table(csv):
     assert set(table["variant"]) == {"ddpg", "distributed_ddpg", "async_ddpg"}
 
 
+def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path, monkeypatch):
+    """Notebook 07 after a few smoke runs: each thesis row with runs gets our numbers and a verdict,
+    the others say so; its raw scores are every test of those runs, and it adds no record."""
+    import pandas as pd
+
+    from reacher.experiments import run_experiments
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    records = run_experiments(["physical_inverse_model", "physical_ddpg"], "smoke", progress=False)
+    before = sorted(tmp_path.glob("results/smoke/*/*.json"))
+    run_notebook("07", tmp_path / "07.ipynb", profile="smoke")
+    assert sorted(tmp_path.glob("results/smoke/*/*.json")) == before
+    table = pd.read_csv(tmp_path / "results/smoke/tables/thesisComparison.csv").set_index("experiment")
+    assert len(table) == 14 and table.loc["DDPG baseline", "n"] == len(records["physical_ddpg"])
+    scores = [100 * t["success_rate"] for r in records["physical_ddpg"] for t in r["tests"]]
+    assert table.loc["DDPG baseline", "mean"] == pytest.approx(sum(scores) / len(scores))
+    assert table.loc["DDPG baseline", "verdict"] != "no runs yet"
+    assert table["thesis mean"].notna().all() and table.loc["distributed DDPG", "verdict"] == "no runs yet"
+    assert (table.loc[table["n"] == 0, "verdict"] == "no runs yet").all()
+    raw = pd.read_csv(tmp_path / "results/smoke/tables/rawScores.csv")
+    assert len(raw) == sum(len(r["tests"]) for runs in records.values() for r in runs)
+
+
 def check_hybrid_tables(tables):
     """tab:experimentsHybrid's 7 rows with our spread beside the thesis' max (and its mean from its
     raw scores); every pretrained model's held-out errors; the RL speed on encoded pixels."""
