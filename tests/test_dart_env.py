@@ -80,6 +80,61 @@ def test_reset_state_and_reward():
             env.reset()
 
 
+def fingertip_by_hand(angles: np.ndarray) -> np.ndarray:
+    """The fingertip of reacher2d from its joint angles: links of 0.1 and 0.11 (0.21 in all)."""
+    total = angles[0] + angles[1]
+    return np.array([0.1 * math.cos(angles[0]) + 0.11 * math.cos(total), 0.1 * math.sin(angles[0]) + 0.11 * math.sin(total)])
+
+
+@pytest.mark.parametrize("angles, velocities, action", [
+    ((0.3, 0.9), (0.0, 0.0), (0.5, -0.7)),
+    ((-1.2, 2.0), (6.0, -5.0), (1.0, 1.0)),  # a fast arm: the largest changes of distance
+])
+def test_reward_is_the_formula_for_a_real_step(angles, velocities, action):
+    """r = exp(-d_new)·(d_old − d_new) / 0.42 (twice the fingertip's 0.21) for a step DART integrates,
+    the distances taken from the joint angles by hand, not from the environment."""
+    env = DartReacherEnv()
+    env.reset(seed=0)
+    target = np.array([-0.12, -0.05])
+    env.set_state(angles, velocities, target=target)
+    distance_before = float(np.linalg.norm(fingertip_by_hand(env.angles) - target))
+    _, reward, _, _, info = env.step(np.array(action))
+    distance_after = float(np.linalg.norm(fingertip_by_hand(env.angles) - target))
+    assert abs(distance_before - distance_after) > 1e-3  # the arm moved: the normaliser shows
+    assert info["distance"] == pytest.approx(distance_after, abs=1e-12)
+    assert reward == pytest.approx(math.exp(-distance_after) * (distance_before - distance_after) / 0.42, rel=1e-9)
+
+
+@pytest.mark.parametrize("distance, succeeds", [(0.024, True), (0.026, False), (0.0249, True), (0.0251, False)])
+def test_success_exactly_below_the_success_distance(distance, succeeds):
+    """A still arm (no torque, no velocity) with the target ``distance`` from its fingertip:
+    success, and termination, exactly when the distance is below 0.025."""
+    env = DartReacherEnv()
+    env.reset(seed=0)
+    direction = np.array([math.cos(1.0), math.sin(1.0)])
+    env.set_state((0.4, -0.8), target=fingertip_by_hand(np.array([0.4, -0.8])) + distance * direction)
+    _, _, terminated, truncated, info = env.step(np.zeros(2))
+    assert info["distance"] == pytest.approx(distance, abs=1e-12)  # the arm stayed where it was
+    assert terminated is succeeds and info["is_success"] is succeeds and not truncated
+
+
+@pytest.mark.parametrize("angles, expected", [
+    ((0.5, -0.5), (0.5 / math.pi, -0.5 / math.pi)),
+    ((math.pi, -math.pi), (-1.0, -1.0)),  # the range is [-1, 1): π and −π both map to −1
+    ((3 * math.pi / 2 + 0.1, -5 * math.pi / 2 - 0.3), (-0.5 + 0.1 / math.pi, -0.5 - 0.3 / math.pi)),
+    ((7 * math.pi + 0.2, 20 * math.pi + 1.0), (-1.0 + 0.2 / math.pi, 1.0 / math.pi)),  # many turns
+])
+def test_observed_angles_are_wrapped_into_minus_one_to_one(angles, expected):
+    """DART integrates the joints without bounds; the observation reports θ/π wrapped into [-1, 1)."""
+    env = DartReacherEnv()
+    env.reset(seed=0)
+    env.set_state(angles, target=(0.1, 0.1))
+    observation, *_ = env.step(np.zeros(2))
+    np.testing.assert_array_equal(env.angles, angles)  # not wrapped in the physics
+    np.testing.assert_allclose(observation[:2], expected, atol=1e-6)
+    assert np.all(observation[:2] >= -1.0) and np.all(observation[:2] < 1.0)
+
+
 def test_success_within_the_distance_terminates():
     env = DartReacherEnv()
     env.reset(seed=0)

@@ -73,6 +73,35 @@ def test_largest_step_change_stays_within_normalisation():
     assert 0 < abs(reward) <= 1.0
 
 
+@pytest.mark.parametrize("toward, expected_reward", [(True, 0.635672972441452), (False, -0.578508940284669)])
+def test_reward_when_the_gripper_moves_along_the_line_to_the_target(toward, expected_reward):
+    """Target on the gripper's line of motion: the reward is the formula's value for the largest
+    one-step move, so a normaliser other than (l1 + 2·l2)·rad(2°) fails by far.
+
+    Stretched arm (0, 0), gripper at (0.9, 0); action (1, 1) turns the shoulder by 2° and the
+    elbow by 2°, so the gripper goes to 0.45·(cos 2° + cos 4°, sin 2° + sin 4°), a chord of
+    |Δ| = 0.0471151180 (0.99981 of the bound 1.35·rad(2°) = 0.0471238898). With the target 0.5
+    ahead on that line d goes 0.5 → 0.5 − |Δ|: r = exp(−0.452885)·|Δ|/0.0471239 = 0.6356730;
+    0.5 behind, d goes 0.5 → 0.5 + |Δ|: r = −exp(−0.547115)·|Δ|/0.0471239 = −0.5785089.
+    (A normaliser of (l1 + l2)·rad(2°) would give 0.9535, one of 2·reach 0.0166.)
+    """
+    step = math.radians(2.0)
+    start = np.array([0.9, 0.0])
+    chord = 0.45 * np.array([math.cos(step) + math.cos(2 * step) - 2.0, math.sin(step) + math.sin(2 * step)])
+    length = float(np.linalg.norm(chord))
+    distance_before = 0.5
+    distance_after = distance_before - length if toward else distance_before + length
+    by_hand = math.exp(-distance_after) * (distance_before - distance_after) / (1.35 * step)
+    assert by_hand == pytest.approx(expected_reward, rel=1e-12)  # the docstring's arithmetic
+    env = PlanarReacherEnv()
+    env.reset(seed=0)
+    set_state(env, (0.0, 0.0), start + (1 if toward else -1) * distance_before * chord / length)
+    _, reward, terminated, truncated, info = env.step(np.array([1.0, 1.0]))
+    assert info["distance"] == pytest.approx(distance_after, abs=1e-12)
+    assert reward == pytest.approx(expected_reward, rel=1e-9)
+    assert not terminated and not truncated
+
+
 def test_success_below_point_one_terminates():
     env = PlanarReacherEnv()
     env.reset(seed=0)
