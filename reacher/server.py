@@ -185,9 +185,11 @@ class SimulationServer:
         finally:
             self._connections -= 1
             self._writers.discard(writer)
-            self._handlers.discard(asyncio.current_task())
             for env in envs.values():
                 await self._release(env)
+            # only now: a stop() that comes while the environments are being freed waits for this
+            # handler, instead of ending the loop and cancelling it with environments still running
+            self._handlers.discard(asyncio.current_task())
             writer.close()
             try:
                 await writer.wait_closed()

@@ -1,4 +1,5 @@
-"""The simulation server and RemoteEnv over a real TCP socket on loopback."""
+"""The simulation server and RemoteEnv over a real TCP socket on loopback: the protocol's error replies
+and faults (tests/test_server_promises.py holds each documented limit, exactly, and the crash isolation)."""
 
 import re
 import socket
@@ -202,17 +203,6 @@ def test_slow_client_is_cut_after_the_idle_timeout(server):
     start = time.monotonic()
     assert is_closed(sock)
     assert time.monotonic() - start < 5
-    sock.close()
-
-
-def test_limits_on_environments_per_connection(server):
-    sock = raw_connection(server)
-    limit = server.limits.max_envs_per_connection
-    kinds = set()
-    for _ in range(limit + 1):
-        reply, _ = request(sock, {"op": "make", "env_id": PLANAR, "kwargs": {}})
-        kinds.add(reply.get("error"))
-    assert "LimitExceeded" in kinds
     sock.close()
 
 
