@@ -182,6 +182,27 @@ def test_a_killed_environment_fails_its_own_client_only():
         victim.close()
 
 
+def test_a_worker_killed_while_it_computes_a_step_gets_a_worker_died_reply():
+    """The worker dies with the step request in its pipe (stopped by SIGSTOP so that it cannot
+    answer, then killed): the server, waiting for the reply, answers WorkerDied within seconds."""
+    with SimulationServer() as server:
+        sock = connect(server)
+        before = worker_pids()
+        env = make(sock)
+        (pid,) = worker_pids() - before
+        remote_reset(sock, env, 0)
+        os.kill(pid, signal.SIGSTOP)
+        sock.sendall(protocol.encode({"op": "step", "env": env}, {"action": np.zeros(2)}))
+        time.sleep(0.5)  # the server has passed the step on and waits for the reply
+        os.kill(pid, signal.SIGKILL)
+        killed = time.monotonic()
+        reply, _ = protocol.receive_frame(sock)
+        assert reply["ok"] is False and reply["error"] == "WorkerDied" and f"worker process {pid} " in reply["message"]
+        assert time.monotonic() - killed < 5
+        assert server.environments == 0
+        sock.close()
+
+
 def test_remote_env_raises_worker_died_naming_the_process():
     """RemoteEnv turns the WorkerDied reply into a RemoteError of that kind, with the pid."""
     with SimulationServer() as server:
