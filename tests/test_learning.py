@@ -23,19 +23,19 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   CI's minutes.
 - The distributed and the asynchronous variant cannot beat the corners within CI's budget, and
   these tests do not claim it: at 30 000 steps with 4 workers (notebook 04's ablation, 5 seeds per
-  cell, every cell run) 3 of 37 distributed and 2 of 40 asynchronous runs end 50 mean steps or
+  cell, every cell run) 3 of 40 distributed and 2 of 40 asynchronous runs end 50 mean steps or
   more below the best corner. Their critics do not learn which way the joints should turn that
-  early: their ∂Q/∂a agrees in sign with ∂r/∂a in 51–57 % of the states, and still in only 55–56 %
+  early: their ∂Q/∂a agrees in sign with ∂r/∂a in 51–57 % of the states, and still in only 54–56 %
   when the actor never moves (the critic-alone cells), where the baseline's critic alone reaches
   81 %. Their actors follow the untrained critic into a corner. So their tests keep the early
   margin over the random policy (15 points more success, 100 steps fewer), which the (1, −1) and
   (−1, 1) corners and the random policy fail and the (1, 1) and (−1, −1) corners PASS: a spinning
   arm at the better corners is not told apart from these variants at this budget, because most of
-  their runs are such arms (39 of the ablation's 77 parallel runs end at a corner). One of up to 6
+  their runs are such arms (39 of the ablation's 80 parallel runs end at a corner). One of up to 6
   seeds must pass. The ablation's runs under this bar (each on its own 100 test episodes):
-  distributed 30 of 37 (the defaults' cell 3 of 4), asynchronous 26 of 40 (the defaults' cell 5 of
-  5); the 8 critic-alone runs among them cannot pass by design. Six misses in a row at 3 of 4 per
-  seed: ≈ 1 in 4 000. Machine load changes how the workers interleave; the calibration ran with
+  distributed 31 of 40 (the defaults' cell 4 of 5), asynchronous 26 of 40 (the defaults' cell 5 of
+  5); the 10 critic-alone runs among them cannot pass by design. Six misses in a row at 4 of 5 per
+  seed: ≈ 1 in 15 000. Machine load changes how the workers interleave; the calibration ran with
   other runs beside.
 
 That each update moves the networks the right way, on its schedule, with a shared optimiser, is
