@@ -51,7 +51,8 @@ DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
 
 
-BUDGETS = {"physical": ("physical_runs", "physical_steps", "training_workers"),
+BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
+           "physical": ("physical_runs", "physical_steps", "training_workers"),
            "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
            "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
            "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers")}
@@ -124,6 +125,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("reference_random", "uniformly random policy", "random"),
     Experiment("reference_constant", "best constant action", "constant"),
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
+    # notebook 03's learning curves: one run of each variant (thesis 5.3)
+    Experiment("training_ddpg", "DDPG baseline", "ddpg", thesis_section="5.3", budget="training"),
+    Experiment("training_distributed_ddpg", "distributed DDPG", "distributed_ddpg", thesis_section="5.3", budget="training"),
+    Experiment("training_async_ddpg", "asynchronous DDPG", "async_ddpg", thesis_section="5.3", budget="training"),
     # the external check (docs/design.md §5): our baseline on Gymnasium's MuJoCo reacher, free software now
     Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
                budget="mujoco"),

@@ -47,6 +47,8 @@ class Profile:
     """Size of the tensor the parent holds when fork and spawn children are compared."""
 
     # Notebook 03 (thesis 5.3): the three DDPG variants.
+    training_runs: int
+    """Runs of each variant for notebook 03's learning curves (a glimpse; notebook 04 compares)."""
     training_steps: int
     """Environment steps of each variant's run for its learning curve (all workers together)."""
     training_workers: int
@@ -125,6 +127,7 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=2,
         parallel_seconds=0.2,
         fork_parent_mib=64,
+        training_runs=1,
         training_steps=1500,
         training_workers=2,
         speed_steps=300,
@@ -166,6 +169,7 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=16,
         parallel_seconds=2.0,
         fork_parent_mib=1024,
+        training_runs=1,
         training_steps=100000,
         training_workers=16,
         speed_steps=3000,
@@ -207,6 +211,7 @@ PROFILES: dict[str, Profile] = {
         parallel_max_workers=16,
         parallel_seconds=5.0,
         fork_parent_mib=2048,
+        training_runs=1,
         training_steps=1600000,
         training_workers=16,
         speed_steps=10000,
