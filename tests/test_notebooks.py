@@ -33,11 +33,69 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         assert figure.startswith(str(tmp_path))
         with Image.open(figure) as image:
             assert image.format == "PNG" and min(image.size) >= 100
+    tables = tmp_path / "results" / "smoke" / "tables"
+    if path.stem == "01_environments":
+        check_environment_tables(tables)
+    if path.stem == "03_training_algorithms":
+        check_hyperparameter_table(tables / "hyperparameters.csv")
     if path.stem == "04_physical_states":
+        check_physical_states_numbers(tables)
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
         check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
     if path.stem == "05_pretraining":
         check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
+
+
+def check_environment_tables(tables):
+    """Notebook 01's numbers: the Jacobian controller always reaches, the random policy seldom; the
+    fast renderer draws what matplotlib draws."""
+    import pandas as pd
+
+    policies = pd.read_csv(tables / "referencePolicies.csv").set_index("policy")
+    assert policies.loc["Jacobian controller", "success rate"] == 1.0
+    assert policies.loc["uniformly random", "success rate"] <= 0.3
+    assert policies.loc["Jacobian controller", "mean steps"] < 150 < policies.loc["uniformly random", "mean steps"]
+    agreement = pd.read_csv(tables / "rendererAgreement.csv")
+    assert len(agreement) == 2 and (agreement["IoU mean"] >= 0.9).all()
+
+
+def check_hyperparameter_table(csv):
+    """tab:hyperparameters shows every field of Hyperparameters() with its value, the thesis' six first."""
+    import dataclasses
+
+    import pandas as pd
+
+    from reacher.profiles import THESIS_HYPERPARAMETERS, Hyperparameters
+
+    table = pd.read_csv(csv, keep_default_na=False)
+    hp = Hyperparameters()
+    labels = {THESIS_HYPERPARAMETERS.get(f.name, f.name.replace("_", " ")): f.name for f in dataclasses.fields(hp)}
+    assert sorted(table["parameter"]) == sorted(labels) and len(table) == len(dataclasses.fields(hp))
+    for parameter, value in zip(table["parameter"], table["value"]):
+        assert str(value) == str(getattr(hp, labels[parameter])), parameter
+    assert list(table["parameter"][:6]) == list(THESIS_HYPERPARAMETERS.values())
+
+
+def check_physical_states_numbers(tables):
+    """Each row's n is its protocol's number of tests, and its interval is the bootstrap of its raw scores."""
+    import pandas as pd
+
+    from reacher.experiments import EXPERIMENTS, run_specs
+    from reacher.profiles import get_profile
+    from reacher.reporting import bootstrap_interval
+
+    smoke = get_profile("smoke")
+    table = pd.read_csv(tables / "experimentsPhysicalStates.csv").set_index("experiment")
+    raw = pd.read_csv(tables / "rawScoresPhysicalStates.csv")
+    for name, declared in EXPERIMENTS.items():
+        if declared.thesis_section != "6.1":
+            continue
+        specs = run_specs(name, smoke)
+        assert table.loc[declared.label, "n"] == len(specs) * specs[0].config["tests"], name
+        scores = raw.loc[raw["label"] == declared.label, "success_percent"].to_numpy()
+        low, high = bootstrap_interval(scores)
+        assert (table.loc[declared.label, "CI95 low"], table.loc[declared.label, "CI95 high"]) == pytest.approx((low, high))
+        assert table.loc[declared.label, "mean"] == pytest.approx(scores.mean())
 
 
 def check_physical_states_table(csv):
