@@ -2,6 +2,7 @@ import time
 
 import psutil
 import pytest
+import torch
 
 
 def live_children() -> list[psutil.Process]:
@@ -25,3 +26,13 @@ def no_orphans():
         time.sleep(0.1)
     left = live_children()
     assert not left, f"orphaned processes: {[(p.pid, p.cmdline()) for p in left]}"
+
+
+@pytest.fixture
+def one_thread():
+    """Torch on one thread, as the calibration and the experiment runner: a seeded run on the CPU
+    is reproducible for a given number of threads, and only for it."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

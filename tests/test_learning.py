@@ -98,16 +98,6 @@ def test_the_references_are_what_the_bars_assume(references):
     assert references["best constant"].success_rate > 0.85 and references["best constant"].mean_steps < 450
 
 
-@pytest.fixture
-def one_thread():
-    """Torch on one thread, as the calibration and the experiment runner: a seeded run on the CPU
-    is reproducible for a given number of threads, and only for it."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def test_baseline_beats_every_corner_and_the_random_policy(references, one_thread):
     result = train("ddpg", steps=BASELINE_STEPS, seed=0, progress=False)
     learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)

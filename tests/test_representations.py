@@ -113,14 +113,13 @@ def test_every_state_model_encodes_frames_and_describes_its_layers(kind):
     assert table["type"].tolist().count("Conv2d") == 2
 
 
-def test_pretraining_learns_the_states_of_held_out_episodes(tmp_path):
+def test_pretraining_learns_the_states_of_held_out_episodes(tmp_path, one_thread):
     """An internal model after 300 batches of 250 from 200 short random episodes predicts the states
     of 20 held-out episodes far better than the training split's mean state does. Calibrated (one
     thread, seeds 0–2): shoulder 24–28° against the mean's 76°, elbow 32–39° against 86°, target
     0.41–0.43 of the reach against 0.73; the bars (0.5, 0.6, 0.75 of the mean's) leave a margin of at
     least 25 % to the worst seed. Seeded and single-threaded, the run is the same whether the
     machine is idle or busy, so its false-failure rate is 0 in those 3 seeds."""
-    torch.set_num_threads(1)
     spec = MemorySpec(episodes=200, steps=50, heldout_episodes=20, background_noise=True, seed=3)
     memory = RandomActionMemory.load_or_build(spec, tmp_path, progress=False)
     errors = heldout_errors(pretrain("internal", memory, 300, seed=0, progress=False).model, memory)
@@ -132,8 +131,7 @@ def test_pretraining_learns_the_states_of_held_out_episodes(tmp_path):
     assert errors["target_error_reach"] < 0.75 * baseline["target_error_reach"], (errors, baseline)
 
 
-def test_an_interrupted_pretraining_resumes_exactly(memory, tmp_path):
-    torch.set_num_threads(1)
+def test_an_interrupted_pretraining_resumes_exactly(memory, tmp_path, one_thread):
     straight = pretrain("autoencoder", memory, 40, seed=0, progress=False, mean_removal=True)
     checkpoint = tmp_path / "autoencoder.pt"
     pretrain("autoencoder", memory, 20, seed=0, progress=False, checkpoint=checkpoint, mean_removal=True)

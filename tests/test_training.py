@@ -19,8 +19,11 @@ SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: 
 
 
 def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
-    """Start a training in another process and kill it (SIGKILL) once its checkpoint has ``min_step``."""
-    code = f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False)"
+    """Start a training in another process and kill it (SIGKILL) once its checkpoint has ``min_step``.
+    The process runs torch on as many threads as this one: a seeded run is reproducible only for a
+    given number of threads."""
+    code = (f"import torch; torch.set_num_threads({torch.get_num_threads()}); "
+            f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False)")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
         deadline = time.monotonic() + 180
