@@ -194,9 +194,9 @@ PROFILES: dict[str, Profile] = {
         memory_episodes=1000,
         memory_heldout_episodes=20,
         pretrain_runs=1,
-        pretrain_batches=5000,
+        pretrain_batches=3000,
         hybrid_runs=3,
-        hybrid_steps=150000,
+        hybrid_steps=100000,
     ),
     "full": Profile(
         name="full",
