@@ -22,7 +22,7 @@ from reacher.inverse_model import InverseModelPolicy, collect_random_transitions
 from reacher.policies import RandomPolicy
 from reacher.algorithms.diagnostics import policy_diagnostics
 from reacher.profiles import Hyperparameters, get_profile
-from reacher.training import train
+from reacher.training import evaluate_actor, train
 from reacher.reporting import bootstrap_interval, score_summary
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
@@ -120,7 +120,7 @@ def test_finished_runs_are_read_not_rerun_unless_forced(output):
     assert load_records("reference_jacobian", other)[0]["tests"][0]["episodes"] == 7
 
 
-def test_a_record_holds_protocol_provenance_learning_and_scores(output):
+def test_a_record_holds_protocol_provenance_learning_and_scores(output, one_thread):
     record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
     assert record["config"]["steps"] == SMOKE.physical_steps and record["seed"] == SMOKE.seed
     assert record["versions"]["torch"] and record["versions"]["dartpy"] and record["device"] == "cpu"
@@ -133,9 +133,22 @@ def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     # the diagnostics early in training are those of the same training stopped there (the baseline
     # is deterministic), and the final ones are the final networks'
     diagnostics = record["diagnostics"]
-    early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False)
+    early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False, device="cpu")
     assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps, **policy_diagnostics(early.actor, early.critic)}
     assert diagnostics["final"]["step"] == SMOKE.physical_steps and 0 <= diagnostics["final"]["sign_agreement"] <= 1
+    # the record's scores are its actor's on the test seeds: the same training done here as the
+    # runner does it (to the diagnostic step, then on from that checkpoint), tested here
+    hyperparameters = record["config"]["hyperparameters"]
+    trained = None
+    for steps in (SMOKE.diagnostic_steps, SMOKE.physical_steps):
+        trained = train("ddpg", steps=steps, seed=SMOKE.seed, checkpoint=output / "same.pt", progress=False, device="cpu",
+                        **hyperparameters)
+    columns = ["episode", "success", "return", "length", "step"]
+    assert trained.record[columns].equals(pd.DataFrame(record["learning"])[columns])
+    test = record["tests"][0]
+    evaluation = evaluate_actor(trained.actor, episodes=test["episodes"], seed=test["test_seed"])
+    assert (evaluation.success_rate, evaluation.mean_steps, evaluation.mean_return) == \
+        (test["success_rate"], test["mean_steps"], test["mean_return"])
 
 
 def test_a_runs_key_covers_every_hyperparameter():

@@ -99,7 +99,7 @@ def test_the_references_are_what_the_bars_assume(references):
 
 
 def test_baseline_beats_every_corner_and_the_random_policy(references, one_thread):
-    result = train("ddpg", steps=BASELINE_STEPS, seed=0, progress=False)
+    result = train("ddpg", steps=BASELINE_STEPS, seed=0, progress=False, device="cpu")
     learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
     assert beats_every_corner_and_the_random_policy(learned, references), outcome(0, learned, references)
 
@@ -109,7 +109,7 @@ def test_parallel_variant_beats_the_random_policy_clearly_with_one_of_its_seeds(
                                                                                 references):
     outcomes = []
     for seed in range(seeds):
-        result = train(algorithm, steps=steps, seed=seed, workers=workers, progress=False)
+        result = train(algorithm, steps=steps, seed=seed, workers=workers, progress=False, device="cpu")
         learned = evaluate_actor(result.actor, episodes=TEST_EPISODES, seed=TEST_SEED)
         outcomes.append(outcome(seed, learned, references))
         if beats_the_random_policy_clearly(learned, references):

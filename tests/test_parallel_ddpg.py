@@ -37,7 +37,7 @@ def expected_updates(algorithm: str, lengths: list[int], successes: list[bool], 
 def test_one_worker_updates_on_its_schedule_and_adam_counts_every_update(algorithm, tmp_path):
     checkpoint = tmp_path / "run.pt"
     result = train(algorithm, steps=1000, seed=0, workers=1, max_episode_steps=7, checkpoint=checkpoint,
-                   progress=False)
+                   progress=False, device="cpu")
     saved = load_checkpoint(checkpoint)
     lengths, successes = result.record["length"].tolist(), result.record["success"].tolist()
     tail = 1000 - sum(lengths)
@@ -54,7 +54,7 @@ def test_the_optimiser_state_is_shared_by_the_workers(algorithm, tmp_path):
     Hogwild! steps may, rarely, lose an increment of Adam's step to a race (the count of updates
     is taken under a lock), so it is held to 1 % (without sharing the parent's count stays 0)."""
     checkpoint = tmp_path / "run.pt"
-    train(algorithm, steps=3000, seed=0, workers=2, checkpoint=checkpoint, progress=False)
+    train(algorithm, steps=3000, seed=0, workers=2, checkpoint=checkpoint, progress=False, device="cpu")
     saved = load_checkpoint(checkpoint)
     assert saved["updates"] >= 3000 // 5
     for name in ("critic_optimizer", "actor_optimizer"):
@@ -68,10 +68,10 @@ def test_the_optimiser_state_is_shared_by_the_workers(algorithm, tmp_path):
 def test_a_resumed_parallel_run_goes_on_from_its_checkpoint(tmp_path):
     checkpoint = tmp_path / "run.pt"
     train("distributed_ddpg", steps=1500, seed=2, workers=2, max_episode_steps=100, checkpoint=checkpoint,
-          progress=False)
+          progress=False, device="cpu")
     before = load_checkpoint(checkpoint)
     resumed = train("distributed_ddpg", steps=3000, seed=2, workers=2, max_episode_steps=100, checkpoint=checkpoint,
-                    progress=False)
+                    progress=False, device="cpu")
     after = load_checkpoint(checkpoint)
     kept = len(before["records"])
     assert resumed.record.iloc[:kept]["step"].tolist() == [row[4] for row in before["records"]]
@@ -80,7 +80,7 @@ def test_a_resumed_parallel_run_goes_on_from_its_checkpoint(tmp_path):
     assert adam_steps(after["networks"]["critic_optimizer"]) == {after["updates"]} and after["updates"] > before["updates"]
     # a run resumed at its final step trains no more and returns the checkpoint's actor exactly
     again = train("distributed_ddpg", steps=3000, seed=2, workers=2, max_episode_steps=100, checkpoint=checkpoint,
-                  progress=False)
+                  progress=False, device="cpu")
     for parameter, saved in zip(again.actor.parameters(), after["networks"]["actor"].values()):
         torch.testing.assert_close(parameter, saved, rtol=0, atol=0)
     assert again.record.equals(resumed.record)

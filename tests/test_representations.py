@@ -122,7 +122,7 @@ def test_pretraining_learns_the_states_of_held_out_episodes(tmp_path, one_thread
     machine is idle or busy, so its false-failure rate is 0 in those 3 seeds."""
     spec = MemorySpec(episodes=200, steps=50, heldout_episodes=20, background_noise=True, seed=3)
     memory = RandomActionMemory.load_or_build(spec, tmp_path, progress=False)
-    errors = heldout_errors(pretrain("internal", memory, 300, seed=0, progress=False).model, memory)
+    errors = heldout_errors(pretrain("internal", memory, 300, seed=0, progress=False, device="cpu").model, memory)
     mean_state = np.asarray(memory.states[memory.train_indices]).mean(axis=0)
     baseline = state_errors(np.tile(mean_state, (len(memory.heldout_indices), 1)),
                             np.asarray(memory.states[memory.heldout_indices]))
@@ -132,15 +132,15 @@ def test_pretraining_learns_the_states_of_held_out_episodes(tmp_path, one_thread
 
 
 def test_an_interrupted_pretraining_resumes_exactly(memory, tmp_path, one_thread):
-    straight = pretrain("autoencoder", memory, 40, seed=0, progress=False, mean_removal=True)
+    straight = pretrain("autoencoder", memory, 40, seed=0, progress=False, device="cpu", mean_removal=True)
     checkpoint = tmp_path / "autoencoder.pt"
-    pretrain("autoencoder", memory, 20, seed=0, progress=False, checkpoint=checkpoint, mean_removal=True)
-    resumed = pretrain("autoencoder", memory, 40, seed=0, progress=False, checkpoint=checkpoint, mean_removal=True)
+    pretrain("autoencoder", memory, 20, seed=0, progress=False, device="cpu", checkpoint=checkpoint, mean_removal=True)
+    resumed = pretrain("autoencoder", memory, 40, seed=0, progress=False, device="cpu", checkpoint=checkpoint, mean_removal=True)
     for a, b in zip(straight.model.state_dict().values(), resumed.model.state_dict().values()):
         assert torch.equal(a, b)
     assert resumed.losses.equals(straight.losses) and resumed.batches == 40
     with pytest.raises(ValueError, match="holds a autoencoder model"):
-        pretrain("forward", memory, 40, seed=0, progress=False, checkpoint=checkpoint)
+        pretrain("forward", memory, 40, seed=0, progress=False, device="cpu", checkpoint=checkpoint)
 
 
 def test_the_autoencoder_with_mean_removal_adds_the_mean_back(memory):

@@ -23,7 +23,7 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
     The process runs torch on as many threads as this one: a seeded run is reproducible only for a
     given number of threads."""
     code = (f"import torch; torch.set_num_threads({torch.get_num_threads()}); "
-            f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False)")
+            f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
         deadline = time.monotonic() + 180
@@ -44,17 +44,17 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
 
 def test_killed_baseline_resumes_exactly_where_it_stopped(tmp_path):
     checkpoint = tmp_path / "ddpg.pt"
-    reference = train("ddpg", steps=2500, seed=3, progress=False, **SHORT)
+    reference = train("ddpg", steps=2500, seed=3, progress=False, device="cpu", **SHORT)
     run_in_subprocess_until(checkpoint, "'ddpg', steps=2500, seed=3, max_episode_steps=100, warmup_steps=200", 1200)
     interrupted_at = load_checkpoint(checkpoint)["step"]
     assert 1200 <= interrupted_at < 2500
-    resumed = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, **SHORT)
+    resumed = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, device="cpu", **SHORT)
     columns = ["episode", "success", "return", "length", "step"]
     assert resumed.record[columns].equals(reference.record[columns])
     for a, b in zip(resumed.actor.parameters(), reference.actor.parameters()):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
     start = time.monotonic()  # a finished run is not run again
-    again = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, **SHORT)
+    again = train("ddpg", steps=2500, seed=3, checkpoint=checkpoint, progress=False, device="cpu", **SHORT)
     assert time.monotonic() - start < 10 and again.record[columns].equals(reference.record[columns])
 
 
@@ -64,31 +64,49 @@ def test_killed_asynchronous_run_resumes_and_keeps_what_it_had(tmp_path):
     run_in_subprocess_until(checkpoint, args, 2000)
     before = load_checkpoint(checkpoint)
     result = train("async_ddpg", steps=6000, seed=1, workers=2, max_episode_steps=100, checkpoint=checkpoint,
-                   progress=False, checkpoint_every=0.5)
+                   progress=False, device="cpu", checkpoint_every=0.5)
     assert result.record["step"].max() >= 5500  # the last episodes, cut by the step limit, are not recorded
     kept = result.record.iloc[: len(before["records"])]
     assert kept["step"].tolist() == [row[4] for row in before["records"]]
     assert set(result.record["worker"]) == {0, 1}
 
 
-def test_a_dead_worker_is_a_clear_error_and_the_checkpoint_stays(tmp_path):
+@pytest.mark.timeout(300)  # a kill that never comes must fail the test, not hang the suite
+def test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint(tmp_path):
+    """A worker killed mid-run: the training raises, naming the death, within seconds; its
+    checkpoint holds at least the step seen just before the kill; a second call resumes from it,
+    keeping every episode recorded before the kill, and finishes."""
     checkpoint = tmp_path / "dead.pt"
+    seen = {}
 
     def kill_a_worker():
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             workers = [c for c in psutil.Process().children() if "resource_tracker" not in " ".join(c.cmdline())]
-            if len(workers) >= 2 and checkpoint.exists() and load_checkpoint(checkpoint)["step"] > 500:
+            state = load_checkpoint(checkpoint) if checkpoint.exists() else None
+            if len(workers) >= 2 and state is not None and state["step"] > 500:
+                seen.update(step=state["step"], records=len(state["records"]))
                 workers[0].kill()
+                seen["killed_at"] = time.monotonic()
                 return
             time.sleep(0.2)
 
     killer = threading.Thread(target=kill_a_worker)
     killer.start()
     with pytest.raises(RuntimeError, match="died with exit code"):
-        train("async_ddpg", steps=10**7, seed=0, workers=2, checkpoint=checkpoint, checkpoint_every=0.2, progress=False)
+        # far more steps than the kill needs; bounded, so that the run ends even if no kill came
+        train("async_ddpg", steps=200_000, seed=0, workers=2, checkpoint=checkpoint, checkpoint_every=0.2,
+              progress=False, device="cpu")
+    raised_at = time.monotonic()
     killer.join()
-    assert load_checkpoint(checkpoint)["step"] > 0
+    assert "killed_at" in seen, "no worker was killed within 120 s"
+    assert raised_at - seen["killed_at"] < 30, f"the death was reported {raised_at - seen['killed_at']:.0f} s late"
+    kept = load_checkpoint(checkpoint)
+    assert kept["step"] >= seen["step"] and len(kept["records"]) >= seen["records"]
+    resumed = train("async_ddpg", steps=kept["step"] + 1500, seed=0, workers=2, checkpoint=checkpoint,
+                    progress=False, device="cpu")
+    assert resumed.record["step"].iloc[: len(kept["records"])].tolist() == [row[4] for row in kept["records"]]
+    assert load_checkpoint(checkpoint)["step"] >= kept["step"] + 1000
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -103,6 +121,6 @@ def test_bad_training_arguments_are_clear_errors(kwargs, message):
 
 
 def test_seeded_baseline_is_reproducible():
-    a = train("ddpg", steps=600, seed=5, progress=False, **SHORT)
-    b = train("ddpg", steps=600, seed=5, progress=False, **SHORT)
+    a = train("ddpg", steps=600, seed=5, progress=False, device="cpu", **SHORT)
+    b = train("ddpg", steps=600, seed=5, progress=False, device="cpu", **SHORT)
     np.testing.assert_array_equal(a.record["return"], b.record["return"])
