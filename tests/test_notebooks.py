@@ -182,6 +182,8 @@ def test_notebook_is_committed_without_outputs_and_has_a_parameters_cell(path):
         f"{path.name} has outputs; clear them before committing"
     tagged = [cell for cell in code if "parameters" in cell.get("metadata", {}).get("tags", [])]
     assert len(tagged) == 1 and "profile = " in "".join(tagged[0]["source"])
+    # JupyterLab opens it on this clone's kernel, the one dev.py registers inside .venv
+    assert notebook["metadata"]["kernelspec"]["name"] == "reacher", f"{path.name} names kernel {notebook['metadata']['kernelspec']}"
 
 
 def test_unknown_parameter_or_profile_is_a_clear_error():
