@@ -38,6 +38,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
@@ -631,6 +632,51 @@ def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:
             for name, runs in records.items() for record in runs for test in record["tests"]]
     return pd.DataFrame(rows, columns=["experiment", "label", "run", "seed", "test", "test_seed", "episodes", "success_rate",
                                        "mean_steps", "mean_return"])
+
+
+SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
+                                     "6.2, pretraining": "05", "6.2": "05"}
+"""The notebook that shows each thesis section's experiments."""
+
+
+def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "full") -> pd.DataFrame:
+    """What ``target``'s runs would cost in core-hours, from the wall times that ``measured``'s
+    records hold: core-seconds per environment step (DDPG variants), per batch (pretrainings) or
+    per run (the rest), times ``target``'s steps or batches; what a run spends besides (its tests,
+    a memory's generation) scales with its test episodes. A parallel variant is charged every
+    core of the machine it ran on (its workers filled them), any other run one core. Notebook
+    03's single runs are charged at the rate of the same variant's 6.1 runs (the same code on the
+    same arm). An experiment with no such record has no estimate (NaN)."""
+    measured = get_profile(measured) if isinstance(measured, str) else measured
+    target = get_profile(target) if isinstance(target, str) else target
+    rows = []
+    for name, declared in EXPERIMENTS.items():
+        source = name.replace("training_", "physical_", 1) if declared.budget == "training" else name
+        records, specs = load_records(source, measured), run_specs(name, target)
+        unit = {"pretrain": "batch"}.get(declared.method, "step" if declared.method in DDPG_VARIANTS else "run")
+        field = {"step": "steps", "batch": "batches"}.get(unit)
+        config = specs[0].config
+        target_units = config[field] if field else 1
+        target_episodes = config.get("tests", 0) * config.get("test_episodes", 0)
+        per_unit = other = np.nan
+        if records:
+            parallel = declared.method in ("distributed_ddpg", "async_ddpg")
+            cores = np.array([r["machine"]["cpu_count"] if parallel else 1 for r in records])
+            wall = np.array([r["wall_time"] for r in records])
+            # a resumed run's training time adds up over its attempts, its wall time is the last one's
+            training = np.minimum(wall, [r.get("training_wall_time") or (r["wall_time"] if field else 0.0)
+                                         for r in records])
+            units = np.array([r["config"][field] if field else 1 for r in records])
+            episodes = np.array([sum(t["episodes"] for t in r["tests"]) for r in records])
+            per_unit = float(np.mean(cores * training / units))
+            scale = target_episodes / episodes if episodes.all() else np.ones(len(records))
+            other = float(np.mean(cores * (wall - training) * scale))
+        rows.append({"notebook": SECTION_NOTEBOOKS.get(declared.thesis_section, "04"), "experiment": name,
+                     "measured on": f"{source} ({len(records)} runs)" if records else "not measured",
+                     "runs": len(specs), "unit": unit, "units per run": target_units,
+                     "core-s per unit": per_unit, "core-s per run besides": other,
+                     "core-hours": len(specs) * (per_unit * target_units + other) / 3600})
+    return pd.DataFrame(rows)
 
 
 def learning_records(records: list[dict]) -> list[pd.DataFrame]:

@@ -238,3 +238,23 @@ def test_test_scores_are_one_row_per_test(output):
     assert scores["seed"].nunique() == 1 and scores["test_seed"].nunique() == SMOKE.inverse_tests
     assert scores["test"].tolist() == list(range(SMOKE.inverse_tests))
     assert paths.output_root() == output
+
+
+def test_the_cost_estimate_reproduces_the_measured_wall_time_and_scales_with_the_protocol(output):
+    """Estimated for the profile its records came from, the cost is their wall time; for another
+    profile it scales with that profile's steps and test episodes."""
+    from reacher.experiments import protocol_cost
+
+    records = run_experiments(["physical_ddpg", "reference_jacobian"], get_profile("smoke", physical_runs=1),
+                              progress=False)
+    measured = get_profile("smoke", physical_runs=1)
+    same = protocol_cost(measured, measured).set_index("experiment")
+    for name in ("physical_ddpg", "reference_jacobian"):
+        assert same.loc[name, "core-hours"] * 3600 == pytest.approx(records[name][0]["wall_time"], rel=1e-9)
+    assert np.isnan(same.loc["physical_async_ddpg", "core-hours"])  # no record, no estimate
+    longer = get_profile("smoke", physical_runs=3, physical_steps=3 * SMOKE.physical_steps, test_episodes=40)
+    scaled = protocol_cost(measured, longer).set_index("experiment").loc["physical_ddpg"]
+    record = records["physical_ddpg"][0]
+    training = record["training_wall_time"]
+    expected = 3 * (3 * training + (record["wall_time"] - training) * 40 / SMOKE.test_episodes)
+    assert scaled["core-hours"] * 3600 == pytest.approx(expected, rel=1e-9) and scaled["runs"] == 3
