@@ -496,11 +496,12 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
             # and whose required runs are written
             for spec in list(pending) if not broken else []:
                 need = min(spec.cores, processes)
-                if any(str(r) in waiting_for for r in spec.requires):
+                readiness = _readiness(spec, waiting_for, profile.name)
+                if readiness == "wait":
                     continue
-                if any(not r.path(profile.name).exists() for r in spec.requires):
+                if readiness != "ready":
                     pending.remove(spec)
-                    failures.append(f"{spec}: its required run {', '.join(map(str, spec.requires))} failed")
+                    failures.append(readiness)
                     bar.update(1)
                     continue
                 if busy + need <= processes:
@@ -530,6 +531,17 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     if failures:
         raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
     return {declared.name: load_records(declared, profile, device) for declared in experiments}
+
+
+def _readiness(spec: RunSpec, waiting_for: set[str], profile: str) -> str:
+    """Whether ``spec`` can start, for either backend: ``"wait"`` while a run it requires is among
+    ``waiting_for`` (pending or running), ``"ready"`` when every one is written, else the failure
+    to report (a required run ended without its record)."""
+    if any(str(r) in waiting_for for r in spec.requires):
+        return "wait"
+    if any(not r.path(profile).exists() for r in spec.requires):
+        return f"{spec}: its required run {', '.join(map(str, spec.requires))} failed"
+    return "ready"
 
 
 def _files_of(spec: RunSpec, profile: str) -> list[Path]:
@@ -577,11 +589,12 @@ def _run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address:
         while pending or running:
             waiting_for = {str(s) for s in [*pending, *running.values()]}
             for spec in list(pending):
-                if any(str(r) in waiting_for for r in spec.requires):
+                readiness = _readiness(spec, waiting_for, profile)
+                if readiness == "wait":
                     continue
                 pending.remove(spec)
-                if any(not r.path(profile).exists() for r in spec.requires):
-                    failures.append(f"{spec}: its required run {', '.join(map(str, spec.requires))} failed")
+                if readiness != "ready":
+                    failures.append(readiness)
                     bar.update(1)
                     continue
                 inputs = {str(path.relative_to(root)): path.read_bytes() for r in spec.requires for path in _files_of(r, profile)}

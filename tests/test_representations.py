@@ -184,3 +184,19 @@ def test_a_ddpg_run_on_a_state_model_reuses_its_pretraining_and_links_its_record
     run_experiments(["hybrid_forward_clean"], get_profile("smoke", hybrid_runs=3), processes=1, progress=False)
     assert pretraining.model_path("smoke").stat().st_mtime_ns == stamp
     assert len(list((tmp_path / "results/smoke/pretrain_forward_clean").glob("*.json"))) == 1
+
+
+def test_a_failed_pretraining_is_reported_and_its_ddpg_runs_are_not_started(tmp_path, monkeypatch):
+    """The memories' folder is a file, so the pretraining fails for real: the sweep names it, and
+    names each DDPG run that needed it instead of running it on no model."""
+    from reacher.experiments import ExperimentError
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    (tmp_path / "results" / "smoke").mkdir(parents=True)
+    (tmp_path / "results" / "smoke" / "memories").write_text("not a folder")
+    with pytest.raises(ExperimentError) as raised:
+        run_experiments(["hybrid_internal_clean"], "smoke", processes=2, progress=False)
+    message = str(raised.value)
+    assert f"{SMOKE.hybrid_runs + 1} of {SMOKE.hybrid_runs + 1} runs failed" in message
+    assert message.count("its required run pretrain_internal_clean") == SMOKE.hybrid_runs
+    assert not list((tmp_path / "results" / "smoke").glob("hybrid_internal_clean/*.json"))
