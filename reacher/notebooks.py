@@ -16,9 +16,19 @@ from pathlib import Path
 from typing import Any
 
 import papermill
+from jupyter_client.manager import AsyncKernelManager
 
 from reacher import paths
 from reacher.profiles import PROFILES
+
+
+class LocalKernelManager(AsyncKernelManager):
+    """The kernel papermill starts, talking over local sockets (IPC) instead of TCP: it never leaves
+    this machine, and the kernel has no unencrypted-TCP warning to print on every notebook run."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("transport", "ipc")
+        super().__init__(**kwargs)
 
 
 def notebook_paths() -> list[Path]:
@@ -43,7 +53,8 @@ def run_notebook(notebook: str | Path, output: str | Path | None = None, profile
     output.parent.mkdir(parents=True, exist_ok=True)
     # "python3" is the kernel of the interpreter running this, whichever environment it is
     papermill.execute_notebook(str(path), str(output), parameters={"profile": profile, **parameters},
-                               kernel_name="python3", cwd=str(paths.NOTEBOOKS), progress_bar=False)
+                               kernel_name="python3", cwd=str(paths.NOTEBOOKS), progress_bar=False,
+                               kernel_manager_class="reacher.notebooks.LocalKernelManager")
     return output
 
 

@@ -201,3 +201,18 @@ def test_paths_resolve_from_the_repository_root(monkeypatch, tmp_path):
     assert paths.NOTEBOOKS == paths.ROOT / "notebooks"
     monkeypatch.delenv("REACHER_OUTPUT", raising=False)
     assert paths.output_root() == paths.ROOT
+
+
+def test_reproduce_prints_no_warning(tmp_path):
+    """What `python3 dev.py reproduce` prints for a notebook: its name and its executed copy, and
+    no warning a user must learn to ignore (the kernel's unencrypted-TCP one, for instance)."""
+    import os
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "reacher.notebooks", "--profile", "smoke", "--only", "07"],
+                          env={**os.environ, "REACHER_OUTPUT": str(tmp_path)}, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    printed = done.stdout + done.stderr
+    assert "executed copy" in printed and "warning" not in printed.lower(), printed[-2000:]
