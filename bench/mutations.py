@@ -58,6 +58,14 @@ experiment sweep; every mutation caught):
   test_server_promises.py::test_stopping_the_server_while_a_client_leaves_ends_all_its_environments.
 
 15 of 15 caught; the baseline (unmutated) run passed in 60 s, the whole run took about 9 minutes.
+
+Added later for the experiment records (run with ``--only``, both cores busy with a sweep):
+
+- training-swallows-dead-worker: a parallel training goes on with the workers left when one dies.
+  Caught by test_training.py::test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint
+  (it hung until pytest-timeout stopped it after 300 s).
+- record-scores-other-seed: the runner tests a run on other seeds than the ones its record names.
+  Caught by test_experiments.py::test_a_records_scores_are_its_actors_on_its_test_seeds (87 s).
 """
 
 from __future__ import annotations
@@ -170,6 +178,15 @@ MUTATIONS: tuple[Mutation, ...] = (
                "            self._handlers.discard(asyncio.current_task())\n"
                "            for env in envs.values():\n                await self._release(env)\n"),),
              ("tests/test_server_promises.py::test_stopping_the_server_while_a_client_leaves_ends_all_its_environments",)),
+    Mutation("training-swallows-dead-worker", "a parallel training goes on with the workers left when one dies",
+             "reacher/algorithms/workers.py",
+             (("            if failed:\n", "            if False and failed:\n"),),
+             ("tests/test_training.py::test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint",)),
+    Mutation("record-scores-other-seed", "the runner tests a run on other seeds than the ones its record names",
+             "reacher/experiments.py",
+             (("episodes=config[\"test_episodes\"], seed=evaluation_seed(seed, test),",
+               "episodes=config[\"test_episodes\"], seed=evaluation_seed(seed, test) + 1,"),),
+             ("tests/test_experiments.py::test_a_records_scores_are_its_actors_on_its_test_seeds",)),
 )
 
 

@@ -120,7 +120,7 @@ def test_finished_runs_are_read_not_rerun_unless_forced(output):
     assert load_records("reference_jacobian", other)[0]["tests"][0]["episodes"] == 7
 
 
-def test_a_record_holds_protocol_provenance_learning_and_scores(output, one_thread):
+def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
     assert record["config"]["steps"] == SMOKE.physical_steps and record["seed"] == SMOKE.seed
     assert record["versions"]["torch"] and record["versions"]["dartpy"] and record["device"] == "cpu"
@@ -136,13 +136,18 @@ def test_a_record_holds_protocol_provenance_learning_and_scores(output, one_thre
     early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False, device="cpu")
     assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps, **policy_diagnostics(early.actor, early.critic)}
     assert diagnostics["final"]["step"] == SMOKE.physical_steps and 0 <= diagnostics["final"]["sign_agreement"] <= 1
-    # the record's scores are its actor's on the test seeds: the same training done here as the
-    # runner does it (to the diagnostic step, then on from that checkpoint), tested here
+
+
+def test_a_records_scores_are_its_actors_on_its_test_seeds(output, one_thread):
+    """The same training done here as the runner does it (to the diagnostic step, then on from
+    that checkpoint) learns the same episodes, and its actor tested here on the record's test
+    seeds scores exactly what the record holds."""
+    record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
     hyperparameters = record["config"]["hyperparameters"]
     trained = None
     for steps in (SMOKE.diagnostic_steps, SMOKE.physical_steps):
-        trained = train("ddpg", steps=steps, seed=SMOKE.seed, checkpoint=output / "same.pt", progress=False, device="cpu",
-                        **hyperparameters)
+        trained = train("ddpg", steps=steps, seed=SMOKE.seed, checkpoint=output / "same.pt", progress=False,
+                        device="cpu", **hyperparameters)
     columns = ["episode", "success", "return", "length", "step"]
     assert trained.record[columns].equals(pd.DataFrame(record["learning"])[columns])
     test = record["tests"][0]
