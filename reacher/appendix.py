@@ -24,7 +24,7 @@ THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
       for name, ((experiment, background), raw) in zip(
           ["internal_background", "internal_clean", "autoencoder_background", "autoencoder_clean",
            "autoencoder_background_mean", "forward_background", "forward_clean"], thesis.HYBRID_RAW_SCORES.items())],
-    ("6.3", "full autoencoder", None, sum(thesis.PIXELS_RAW_SCORES["full autoencoder"]) / 6,
+    ("6.3", "full autoencoder", "pixels_autoencoder", sum(thesis.PIXELS_RAW_SCORES["full autoencoder"]) / 6,
      "2 pretrainings × 3 DDPG runs, 100 test episodes"),
     ("6.3", "end-to-end asynchronous DDPG", None, 87.0, "1 run, 500 test episodes"),
 ]

@@ -82,6 +82,9 @@ class Experiment:
     representation: str = ""
     """A DDPG variant on ``ENCODED``: the pretraining experiment whose models it observes through.
     Its run ``i`` uses that experiment's run ``i // hybrid_runs`` (each model serves that many RL runs)."""
+    teacher: str = ""
+    """A pretraining that learns another model's codes (thesis 6.3's pixel forward model): the
+    pretraining experiment whose run ``i`` is run ``i``'s frozen teacher."""
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
@@ -100,9 +103,12 @@ class Experiment:
             return protocol
         if self.method == "pretrain":
             model = dict(self.state_model)
-            return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches,
-                    "memory": {"episodes": profile.memory_episodes, "heldout_episodes": profile.memory_heldout_episodes,
-                               "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]},
+            env = model.pop("env", "planar")
+            memory = {"episodes": profile.memory_episodes, "heldout_episodes": profile.memory_heldout_episodes,
+                      "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]}
+            if env != "planar":  # named only where it is not the planar reacher: 6.2's keys stay as they were
+                memory.update(env=env, episodes=profile.dart_memory_episodes)
+            return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches, "memory": memory,
                     "model_config": dataclasses.asdict(StateModelConfig())}
         if self.method == "inverse_model":
             dart = self.env_id == DART
@@ -155,6 +161,28 @@ for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.it
         state_model=(("kind", _kind), ("background_noise", _background), ("mean_removal", _mean)))
     EXPERIMENTS[f"hybrid_{_name}"] = Experiment(
         f"hybrid_{_name}", _label, "ddpg", ENCODED, "6.2", budget="hybrid", representation=f"pretrain_{_name}")
+
+PIXEL_MODELS: dict[str, tuple[str, str, bool, str, str]] = {
+    # tab:rawScoresPixels' row first: name → (label, model kind, mean removal, memory's reacher, teacher)
+    "autoencoder": ("full autoencoder", "pixel_autoencoder", True, "planar", ""),
+    "autoencoder_dart": ("full autoencoder, Dart", "pixel_autoencoder", True, "dart", ""),
+    "vae": ("variational autoencoder", "vae", True, "planar", ""),
+    "inverse": ("inverse model on pixels", "pixel_inverse", False, "planar", ""),
+    "forward": ("forward model on the full autoencoder's code", "pixel_forward", False, "planar", "autoencoder"),
+}
+"""Thesis 6.3's pixel-only models (no physical state in their training): each is pretrained
+(``pretrain_pixels_<name>``) on the planar reacher's random-action memory without background
+(the one of 6.2's clean rows) or, for the Dart autoencoder, on a Dart memory of colour frames; the
+DDPG baseline learns on each planar model's code (``pixels_<name>``); the Dart autoencoder is
+pretrained for fig:fullAutoencoderPrediction only, as in the thesis."""
+for _name, (_label, _kind, _mean, _env, _teacher) in PIXEL_MODELS.items():
+    _model = (("kind", _kind), ("background_noise", False), ("mean_removal", _mean)) + ((("env", _env),) if _env != "planar" else ())
+    EXPERIMENTS[f"pretrain_pixels_{_name}"] = Experiment(
+        f"pretrain_pixels_{_name}", _label, "pretrain", thesis_section="6.3, pretraining", state_model=_model,
+        teacher=f"pretrain_pixels_{_teacher}" if _teacher else "")
+    if _env == "planar":
+        EXPERIMENTS[f"pixels_{_name}"] = Experiment(
+            f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid", representation=f"pretrain_pixels_{_name}")
 
 ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
                                  "actor_delay_steps": 0}
@@ -246,6 +274,11 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     if declared.method not in ("ddpg", "inverse_model", "pretrain"):
         device = "cpu"
     config = {"method": declared.method, "env_id": declared.env_id, "device": device, **protocol}
+    if declared.teacher:  # run i learns the codes of the teacher's run i
+        teachers = run_specs(declared.teacher, profile, device)
+        return [RunSpec(declared, i, profile.seed + i,
+                        {**config, "teacher": {"experiment": t.experiment.name, "seed": t.seed, "key": t.key}}, (t,))
+                for i, t in zip(range(runs), teachers)]
     if not declared.representation:
         return [RunSpec(declared, i, profile.seed + i, config) for i in range(runs)]
     # a run on a state model names its pretraining's key, so that a retrained model is a new run
@@ -353,9 +386,15 @@ def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
     memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(profile) / "memories",
                                               progress=False)
     model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["model_config"].items()})
+    teacher = None
+    if "teacher" in config:
+        from reacher.representations import load_state_model
+
+        (required,) = spec.requires
+        teacher = load_state_model(required.model_path(profile))
     result = pretrain(config["kind"], memory, config["batches"], seed=spec.seed, device=config["device"],
                       checkpoint=spec.checkpoint(profile), mean_removal=config["mean_removal"], config=model_config,
-                      progress=False)
+                      progress=False, teacher=teacher)
     save_state_model(result.model, spec.model_path(profile))
     return {"model": spec.model_path(profile).name, "training_wall_time": result.wall_time,
             "batches_per_second": result.batches_per_second, "memory": memory.spec.name,
@@ -648,7 +687,7 @@ def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:
 
 
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
-                                     "6.2, pretraining": "05", "6.2": "05"}
+                                     "6.2, pretraining": "05", "6.2": "05", "6.3, pretraining": "06", "6.3": "06"}
 """The notebook that shows each thesis section's experiments."""
 
 

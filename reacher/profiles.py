@@ -112,6 +112,11 @@ class Profile:
     hybrid_steps: int
     """Environment steps of each of those runs (the thesis does not say; full: 6.1's 1 600 000)."""
 
+    # Notebook 06 (thesis 6.3): pixel-only models pretrained on the same planar memory (its clean
+    # version) with 6.2's runs, batches and DDPG budget, and one Dart memory.
+    dart_memory_episodes: int
+    """Random-action episodes of 1000 steps of the Dart reacher's colour frames (the thesis does not say)."""
+
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(
@@ -155,6 +160,7 @@ PROFILES: dict[str, Profile] = {
         pretrain_batches=20,
         hybrid_runs=2,
         hybrid_steps=1500,
+        dart_memory_episodes=2,
     ),
     "quick": Profile(
         name="quick",
@@ -197,6 +203,7 @@ PROFILES: dict[str, Profile] = {
         pretrain_batches=3000,
         hybrid_runs=3,
         hybrid_steps=100000,
+        dart_memory_episodes=100,
     ),
     "full": Profile(
         name="full",
@@ -239,6 +246,7 @@ PROFILES: dict[str, Profile] = {
         pretrain_batches=100000,
         hybrid_runs=3,
         hybrid_steps=1600000,
+        dart_memory_episodes=1000,
     ),
 }
 

@@ -77,10 +77,20 @@ def test_an_interrupted_memory_generation_leaves_nothing_that_reads_as_a_memory(
 def test_bad_memory_and_model_arguments_are_clear_errors(memory, tmp_path):
     with pytest.raises(ValueError, match="memory episodes=0; expected a positive int"):
         MemorySpec(episodes=0)
-    with pytest.raises(ValueError, match="unknown state model 'vae'"):
-        build_state_model("vae")
-    with pytest.raises(ValueError, match="mean_removal=True applies to the autoencoder"):
+    with pytest.raises(ValueError, match="unknown state model 'beta_vae'"):
+        build_state_model("beta_vae")
+    with pytest.raises(ValueError, match="mean_removal=True applies to the autoencoders, not to the internal"):
         build_state_model("internal", mean_removal=True)
+    with pytest.raises(ValueError, match="channels=2; expected 1"):
+        build_state_model("pixel_autoencoder", channels=2)
+    with pytest.raises(ValueError, match="pixel_forward model only, and that model needs one"):
+        build_state_model("pixel_forward")
+    with pytest.raises(ValueError, match="teacher must be a PixelAutoencoder, not InternalModel"):
+        build_state_model("pixel_forward", teacher=build_state_model("internal"))
+    with pytest.raises(ValueError, match="memory env='mujoco'; expected one of"):
+        MemorySpec(episodes=1, env="mujoco")
+    with pytest.raises(ValueError, match="no background pattern"):
+        MemorySpec(episodes=1, env="dart", background_noise=True)
     with pytest.raises(ValueError, match="batches=0"):
         pretrain("internal", memory, 0)
     with pytest.raises(FileNotFoundError, match="no state model at"):

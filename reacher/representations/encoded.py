@@ -22,7 +22,7 @@ from torch import nn
 
 from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv
 from reacher.envs.task import MAX_EPISODE_STEPS
-from reacher.representations.models import load_state_model
+from reacher.representations.building import load_state_model
 
 
 class StateModelObservation(gym.ObservationWrapper):

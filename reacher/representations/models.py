@@ -13,41 +13,38 @@ The thesis' architecture figures are lost; the sizes are :class:`StateModelConfi
 there. Frames enter as uint8 (N, 64, 64) or (N, 64, 64, 1) and are scaled to [0, 1] here, so a
 caller never prepares them. Every model has ``encode(frames)``, the RL state, and
 ``predict_states(frames)``, the physical states it predicts (angles/π, target x, y).
+:mod:`reacher.representations.building` builds, saves and loads them.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
 from torch import nn
 
 from reacher.profiles import StateModelConfig
 
-if TYPE_CHECKING:
-    import pandas as pd
-
 MODEL_KINDS = ("internal", "autoencoder", "forward")
 STATE_DIM = 4
 
 
 def as_input(frames: torch.Tensor) -> torch.Tensor:
-    """uint8 frames (N, H, W) or (N, H, W, 1) → float (N, 1, H, W) in [0, 1]."""
-    if frames.dim() == 4 and frames.shape[-1] == 1:
-        frames = frames[..., 0]
-    if frames.dim() != 3:
-        raise ValueError(f"frames of shape {tuple(frames.shape)}; expected (N, H, W) or (N, H, W, 1)")
-    return frames.unsqueeze(1).to(torch.float32) * (1.0 / 255.0)
+    """uint8 frames (N, H, W) or (N, H, W, C) → float (N, C, H, W) in [0, 1] (C = 1 for (N, H, W))."""
+    if frames.dim() == 3:
+        frames = frames.unsqueeze(-1)
+    if frames.dim() != 4 or frames.shape[-1] not in (1, 3):
+        raise ValueError(f"frames of shape {tuple(frames.shape)}; expected (N, H, W), (N, H, W, 1) or (N, H, W, 3)")
+    return frames.permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
 
 
 class ConvEncoder(nn.Module):
-    """Convolutions (ReLU, stride 2, 'same' padding) and a flatten: (N, 1, S, S) → (N, features)."""
+    """Convolutions (ReLU, stride 2, 'same' padding) and a flatten: (N, C, S, S) → (N, features)."""
 
-    def __init__(self, config: StateModelConfig, image_size: int = 64) -> None:
+    def __init__(self, config: StateModelConfig, image_size: int = 64, channels: int = 1) -> None:
         super().__init__()
         layers: list[nn.Module] = []
-        channels = 1
         for filters in config.conv_filters:
             layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2), nn.ReLU()]
             channels = filters
@@ -63,16 +60,16 @@ class ConvEncoder(nn.Module):
 
 
 class ConvDecoder(nn.Module):
-    """The encoder mirrored: (N, code) → fully connected → transposed convolutions → (N, 1, S, S), linear."""
+    """The encoder mirrored: (N, code) → fully connected → transposed convolutions → (N, C, S, S), linear."""
 
-    def __init__(self, config: StateModelConfig, encoder: ConvEncoder, code: int) -> None:
+    def __init__(self, config: StateModelConfig, encoder: ConvEncoder, code: int, channels: int = 1) -> None:
         super().__init__()
         self.shape = encoder.output_shape
         self.input = nn.Sequential(nn.Linear(code, encoder.features), nn.ReLU())
         filters = list(config.conv_filters)
         layers: list[nn.Module] = []
         for i in reversed(range(len(filters))):
-            outputs = filters[i - 1] if i > 0 else 1
+            outputs = filters[i - 1] if i > 0 else channels
             layers.append(nn.ConvTranspose2d(filters[i], outputs, config.kernel_size, config.stride,
                                              config.kernel_size // 2, output_padding=config.stride - 1))
             if i > 0:
@@ -87,6 +84,7 @@ class InternalModel(nn.Module):
     """Frame → conv encoder → ``hidden`` ReLU units → the 4 physical states (the RL state)."""
 
     kind = "internal"
+    needs_next_frames = False
 
     def __init__(self, config: StateModelConfig = StateModelConfig()) -> None:
         super().__init__()
@@ -95,6 +93,9 @@ class InternalModel(nn.Module):
         self.head = nn.Sequential(nn.Linear(self.encoder.features, config.hidden), nn.ReLU(),
                                   nn.Linear(config.hidden, STATE_DIM))
         self.code_dim = STATE_DIM
+
+    def build_kwargs(self) -> dict[str, Any]:
+        return {}
 
     def predict_states(self, frames: torch.Tensor) -> torch.Tensor:
         return self.head(self.encoder(as_input(frames)))
@@ -111,6 +112,7 @@ class StateAutoencoder(nn.Module):
     states are a linear function of the code. Loss: reconstruction MSE + state loss."""
 
     kind = "autoencoder"
+    needs_next_frames = False
 
     def __init__(self, config: StateModelConfig = StateModelConfig(), mean_removal: bool = False,
                  mean_frame: Any = None) -> None:
@@ -124,6 +126,9 @@ class StateAutoencoder(nn.Module):
         mean = torch.zeros(1, 1, side, side) if mean_frame is None else torch.as_tensor(mean_frame).view(1, 1, side, side)
         self.register_buffer("mean_frame", mean.to(torch.float32))
         self.code_dim = config.latent
+
+    def build_kwargs(self) -> dict[str, Any]:
+        return {"mean_removal": self.mean_removal}
 
     def _centred(self, frames: torch.Tensor) -> torch.Tensor:
         x = as_input(frames)
@@ -152,6 +157,7 @@ class ForwardModel(nn.Module):
     ``forward_code`` sigmoid units (the RL state); the action joins there, then ``hidden`` ReLU units."""
 
     kind = "forward"
+    needs_next_frames = False
 
     def __init__(self, config: StateModelConfig = StateModelConfig()) -> None:
         super().__init__()
@@ -161,6 +167,9 @@ class ForwardModel(nn.Module):
         self.head = nn.Sequential(nn.Linear(config.forward_code + 2, config.hidden), nn.ReLU(),
                                   nn.Linear(config.hidden, STATE_DIM))
         self.code_dim = config.forward_code
+
+    def build_kwargs(self) -> dict[str, Any]:
+        return {}
 
     def encode(self, frames: torch.Tensor) -> torch.Tensor:
         return self.to_code(self.encoder(as_input(frames)))
@@ -186,67 +195,3 @@ def state_loss(predicted: torch.Tensor, true: torch.Tensor) -> torch.Tensor:
     the wrap at ±π costs nothing for being predicted on the other side of it."""
     angles = angle_difference(predicted[:, :2], true[:, :2])
     return (angles.pow(2).sum(-1) + (predicted[:, 2:] - true[:, 2:]).pow(2).sum(-1)).mean() / STATE_DIM
-
-
-def build_state_model(kind: str, config: StateModelConfig = StateModelConfig(), mean_removal: bool = False,
-                      mean_frame: Any = None) -> nn.Module:
-    """A fresh model of ``kind`` (:data:`MODEL_KINDS`)."""
-    if kind not in MODEL_KINDS:
-        raise ValueError(f"unknown state model {kind!r}; expected one of {MODEL_KINDS}")
-    if mean_removal and kind != "autoencoder":
-        raise ValueError(f"mean_removal=True applies to the autoencoder, not to the {kind} model")
-    if kind == "autoencoder":
-        return StateAutoencoder(config, mean_removal, mean_frame)
-    return InternalModel(config) if kind == "internal" else ForwardModel(config)
-
-
-def save_state_model(model: nn.Module, path: Any) -> None:
-    """Write the model whole (its kind, config and weights) through a temporary file and a rename."""
-    from pathlib import Path
-
-    from reacher.checkpoints import save_checkpoint
-
-    save_checkpoint(Path(path), {"kind": model.kind, "config": model.config,
-                                 "mean_removal": getattr(model, "mean_removal", False),
-                                 "state_dict": model.state_dict()})
-
-
-def load_state_model(path: Any, device: str | torch.device = "cpu") -> nn.Module:
-    """A model written by :func:`save_state_model`, in eval mode on ``device``."""
-    from pathlib import Path
-
-    from reacher.checkpoints import load_checkpoint
-
-    saved = load_checkpoint(Path(path))
-    if saved is None:
-        raise FileNotFoundError(f"no state model at {path}; its pretraining run writes it")
-    model = build_state_model(saved["kind"], saved["config"], saved["mean_removal"])
-    model.load_state_dict(saved["state_dict"])
-    return model.to(device).eval()
-
-
-def architecture_table(model: nn.Module, batch: int = 2) -> pd.DataFrame:
-    """Every layer of ``model`` in the order a training step calls it (its ``losses`` on a dummy
-    batch): name, type, output shape (without the batch) and parameters."""
-    import pandas as pd
-
-    rows: list[dict[str, Any]] = []
-    hooks = []
-    for name, module in model.named_modules():
-        if not list(module.children()):  # leaves only
-            def record(module: nn.Module, inputs: Any, output: torch.Tensor, name: str = name) -> None:
-                rows.append({"layer": name, "type": type(module).__name__, "output shape": tuple(output.shape[1:]),
-                             "parameters": sum(p.numel() for p in module.parameters())})
-            hooks.append(module.register_forward_hook(record))
-    dummy = {"frames": torch.zeros(batch, 64, 64, dtype=torch.uint8), "states": torch.zeros(batch, STATE_DIM),
-             "actions": torch.zeros(batch, 2), "next_states": torch.zeros(batch, STATE_DIM)}
-    try:
-        with torch.no_grad():
-            model.losses(dummy)
-    finally:
-        for hook in hooks:
-            hook.remove()
-    table = pd.DataFrame(rows)
-    total = sum(p.numel() for p in model.parameters())
-    return pd.concat([table, pd.DataFrame([{"layer": "total", "type": "", "output shape": "", "parameters": total}])],
-                     ignore_index=True)
