@@ -187,7 +187,9 @@ def state_predictions(frames: np.ndarray, true_states: np.ndarray, predicted: di
 def reconstructions(frames: np.ndarray, mean_frame: np.ndarray, decoded: np.ndarray, mean_removal: bool) -> Figure:
     """fig:fullAutoencoderPrediction's columns for each frame (a row): input, input − mean,
     reconstruction, mean, reconstruction + mean. ``decoded`` is the decoder's output in [0, 1]
-    (centred where ``mean_removal``); without mean removal the two centred columns are empty."""
+    (centred where ``mean_removal``); without mean removal the two centred columns are empty.
+    Grey frames are (N, S, S), colour ones (N, S, S, 3) with ``decoded`` channels last; a centred
+    colour image is shown as (x + 1) / 2."""
     titles = ["input", "input − mean", "reconstruction", "mean", "reconstruction + mean"]
     figure, axes = plt.subplots(len(frames), 5, figsize=(9, 1.9 * len(frames)), squeeze=False)
     for row, (frame, output) in enumerate(zip(frames, decoded)):
@@ -198,7 +200,10 @@ def reconstructions(frames: np.ndarray, mean_frame: np.ndarray, decoded: np.ndar
             ax = axes[row, column]
             if image is not None:
                 centred = column in (1, 2) and mean_removal
-                ax.imshow(image, cmap="gray", vmin=-1 if centred else 0, vmax=1, interpolation="nearest")
+                if image.ndim == 3:  # colour
+                    ax.imshow(np.clip((image + 1) / 2 if centred else image, 0, 1), interpolation="nearest")
+                else:
+                    ax.imshow(image, cmap="gray", vmin=-1 if centred else 0, vmax=1, interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])
             if row == 0:

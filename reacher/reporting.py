@@ -152,3 +152,29 @@ def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
                          "reconstruction MSE": errors.get("reconstruction_mse", float("nan")), **losses,
                          "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
     return pd.DataFrame(rows)
+
+
+PIXEL_ERRORS: dict[str, str] = {
+    "reconstruction_mse": "reconstruction MSE", "mean_frame_mse": "mean frame's MSE", "kl": "KL per frame",
+    "active_units": "active code units", "action_mse": "action MSE", "no_action_mse": "no action's MSE",
+    "next_code_mse": "next code MSE", "unchanged_code_mse": "unchanged code's MSE",
+    "probe_shoulder_error_deg": "probe: shoulder error °", "probe_elbow_error_deg": "probe: elbow error °",
+    "probe_target_error_reach": "probe: target error (reach)",
+}
+"""The held-out errors of a pixel-only model (:func:`reacher.representations.pretraining.pixel_heldout_errors`)
+as table columns, each error beside its learnt-nothing yardstick."""
+
+
+def pixel_pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per pretraining run of a pixel-only model: its held-out errors (:data:`PIXEL_ERRORS`;
+    empty where the model has no such error), last losses, batches per second and training time."""
+    rows = []
+    for runs in records.values():
+        for record in runs:
+            errors = record["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
+            rows.append({"model": record["label"], "run": record["run"], "memory": record["memory"],
+                         "batches": record["config"]["batches"],
+                         **{column: errors.get(key, float("nan")) for key, column in PIXEL_ERRORS.items()}, **losses,
+                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+    return pd.DataFrame(rows)

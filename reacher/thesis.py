@@ -76,3 +76,12 @@ PIXELS_RAW_SCORES: dict[str, list[int]] = {
 }
 """Thesis 6.3: tab:rawScoresPixels (the full autoencoder, 2 pretrainings × 3 DDPG runs, 100 test
 episodes each) and the one end-to-end run of the asynchronous variant (500 test episodes)."""
+
+
+def pixels_thesis_table() -> pd.DataFrame:
+    """tab:rawScoresPixels' row (the full autoencoder) with its max and, computed from its raw
+    scores, the mean, SD (n − 1) and min."""
+    raw = PIXELS_RAW_SCORES["full autoencoder"]
+    scores = pd.Series(raw, dtype=float)
+    return pd.DataFrame([{"experiment": "full autoencoder", "max": scores.max(), "mean": scores.mean(),
+                          "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))}])

@@ -44,6 +44,8 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
     if path.stem == "05_pretraining":
         check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
+    if path.stem == "06_pixels":
+        check_pixel_tables(tmp_path / "results" / "smoke" / "tables")
 
 
 def check_environment_tables(tables):
@@ -172,6 +174,31 @@ def check_hybrid_tables(tables):
     assert errors.query("kind == 'autoencoder'")["reconstruction MSE"].notna().all()
     speed = pd.read_csv(tables / "encodedTrainingSpeed.csv")
     assert list(speed["observation"]) == ["physical states", "encoded pixels"] and (speed["steps/s"] > 0).all()
+
+
+def check_pixel_tables(tables):
+    """Thesis 6.3's rows: the full autoencoder beside the thesis' six raw scores, every planar
+    pixel-only model's runs with their spread, and each model's errors beside its yardstick."""
+    import pandas as pd
+
+    from reacher.profiles import get_profile
+
+    smoke = get_profile("smoke")
+    summary = pd.read_csv(tables / "experimentsPixels.csv").set_index("experiment")
+    assert len(summary) == 4 and (summary["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
+    assert summary.loc["full autoencoder", "thesis max"] == 25
+    assert summary.loc["full autoencoder", "thesis mean"] == pytest.approx(55 / 6)
+    raw = pd.read_csv(tables / "rawScoresPixels.csv").set_index("experiment")
+    assert raw.loc["full autoencoder", "thesis"] == "25, 12, 8, 5, 3, 2"
+    assert raw["ours"].str.count(",").eq(smoke.pretrain_runs * smoke.hybrid_runs - 1).all()
+    errors = pd.read_csv(tables / "pixelModelErrors.csv").set_index("model")
+    assert len(errors) == 5 and errors.filter(like="probe").notna().all().all()
+    for model, error, yardstick in [("full autoencoder", "reconstruction MSE", "mean frame's MSE"),
+                                    ("full autoencoder, Dart", "reconstruction MSE", "mean frame's MSE"),
+                                    ("inverse model on pixels", "action MSE", "no action's MSE"),
+                                    ("forward model on the full autoencoder's code", "next code MSE", "unchanged code's MSE")]:
+        assert errors.loc[model, [error, yardstick]].notna().all(), model
+    assert errors.loc["variational autoencoder", ["KL per frame", "active code units"]].notna().all()
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
