@@ -26,7 +26,7 @@ THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
            "autoencoder_background_mean", "forward_background", "forward_clean"], thesis.HYBRID_RAW_SCORES.items())],
     ("6.3", "full autoencoder", "pixels_autoencoder", sum(thesis.PIXELS_RAW_SCORES["full autoencoder"]) / 6,
      "2 pretrainings × 3 DDPG runs, 100 test episodes"),
-    ("6.3", "end-to-end asynchronous DDPG", None, 87.0, "1 run, 500 test episodes"),
+    ("6.3", "end-to-end asynchronous DDPG", "endtoend_async_ddpg", 87.0, "1 run, 500 test episodes"),
 ]
 """Every row of the thesis' tables of chapter 6 and the experiment that reproduces it (None: not yet)."""
 

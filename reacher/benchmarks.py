@@ -246,3 +246,35 @@ def encoded_training_throughput(model_path: str | Path, steps: int, background_n
         rates[name] = steps / (time.perf_counter() - start)
     return pd.DataFrame([{"observation": name, "steps/s": rate, "share of physical": rate / rates["physical states"]}
                          for name, rate in rates.items()])
+
+
+def pixel_training_throughput(steps: int, workers: int = 2, device: str = "cpu") -> pd.DataFrame:
+    """Each learner's environment steps per second end to end on pixels
+    (``reacher/PixelPlanarReacher-v0``) against the same learner on the physical states, in one
+    call: the baseline and its DrQ form timed after the warm-up (every step carries an update),
+    the parallel variants with ``workers`` workers over ``steps`` steps from the start (they
+    update from the first)."""
+    from reacher.algorithms import ALGORITHMS
+    from reacher.profiles import get_hyperparameters
+
+    rows = []
+    for algorithm in ("ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg"):
+        rates = {}
+        for observation, env_id in (("physical states", "reacher/PlanarReacher-v0"),
+                                    ("pixels", "reacher/PixelPlanarReacher-v0")):
+            if algorithm == "drq_ddpg" and observation == "physical states":
+                continue  # augments frames only
+            parallel = algorithm in ("distributed_ddpg", "async_ddpg")
+            hp = get_hyperparameters(workers=workers) if parallel else get_hyperparameters()
+            agent = ALGORITHMS[algorithm](env_id, hp, seed=0, device="cpu" if parallel else device)
+            warmup = 0 if parallel else hp.warmup_steps
+            if warmup:
+                agent.learn(warmup, progress=False)
+            start = time.perf_counter()
+            agent.learn(warmup + steps, progress=False)
+            rates[observation] = steps / (time.perf_counter() - start)
+        baseline = rates.get("physical states", float("nan"))
+        rows += [{"learner": algorithm, "observation": observation, "workers": workers if algorithm in
+                  ("distributed_ddpg", "async_ddpg") else 1, "steps/s": rate, "share of physical states": rate / baseline}
+                 for observation, rate in rates.items()]
+    return pd.DataFrame(rows)

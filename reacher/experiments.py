@@ -49,6 +49,8 @@ from reacher.reporting import write_atomic
 PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
 ENCODED = "reacher/EncodedPlanarReacher-v0"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
+LEARNERS = (*DDPG_VARIANTS, "drq_ddpg")
+"""The thesis' three variants, and beyond it the baseline with random-shift augmentation (6.3)."""
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
 
 
@@ -56,7 +58,8 @@ BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "physical": ("physical_runs", "physical_steps", "training_workers"),
            "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
            "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
-           "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers")}
+           "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
+           "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers")}
 """The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
 
 
@@ -88,12 +91,13 @@ class Experiment:
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
-        if self.method in DDPG_VARIANTS:
+        if self.method in LEARNERS:
             runs, steps, workers = (getattr(profile, field) for field in BUDGETS[self.budget])
-            protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": profile.test_episodes,
+            test_episodes = profile.endtoend_test_episodes if self.budget == "endtoend" else profile.test_episodes
+            protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
                         "diagnostic_steps": profile.diagnostic_steps}
             overrides = dict(self.hyperparameters)
-            if self.method != "ddpg":
+            if self.method in ("distributed_ddpg", "async_ddpg"):
                 protocol["workers"] = overrides["workers"] = workers
             # every hyperparameter, so that changed defaults never reuse a stale run
             protocol["hyperparameters"] = dataclasses.asdict(get_hyperparameters(**overrides))
@@ -184,6 +188,18 @@ for _name, (_label, _kind, _mean, _env, _teacher) in PIXEL_MODELS.items():
         EXPERIMENTS[f"pixels_{_name}"] = Experiment(
             f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid", representation=f"pretrain_pixels_{_name}")
 
+PIXELS = "reacher/PixelPlanarReacher-v0"
+ENDTOEND: dict[str, str] = {
+    "async_ddpg": "end-to-end asynchronous DDPG", "distributed_ddpg": "end-to-end distributed DDPG",
+    "ddpg": "end-to-end DDPG baseline", "drq_ddpg": "end-to-end DDPG baseline, random shifts (DrQ)",
+}
+"""Thesis 6.3's end-to-end rows: each variant learns on ``PIXELS`` (the planar reacher observing
+its grey frames only) with two conv layers in front of actor and critic
+(:class:`reacher.models.ConvFront`); the last row is beyond the thesis."""
+for _method, _label in ENDTOEND.items():
+    EXPERIMENTS[f"endtoend_{_method}"] = Experiment(f"endtoend_{_method}", _label, _method, PIXELS, "6.3",
+                                                    budget="endtoend")
+
 ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
                                  "actor_delay_steps": 0}
 """The parallel variants' settings as wave 1 landed them: the cell every other cell changes."""
@@ -271,7 +287,7 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     runs = protocol.pop("runs")
     # the parallel variants update shared CPU memory and the reference policies need no device:
     # their runs are the same whatever device is asked for
-    if declared.method not in ("ddpg", "inverse_model", "pretrain"):
+    if declared.method not in ("ddpg", "drq_ddpg", "inverse_model", "pretrain"):
         device = "cpu"
     config = {"method": declared.method, "env_id": declared.env_id, "device": device, **protocol}
     if declared.teacher:  # run i learns the codes of the teacher's run i
@@ -338,7 +354,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
                 "started": started, "wall_time": time.time() - started, **extra, "tests": []}
     if "representation" in config:
         env_kwargs, extra["representation"] = _representation(spec, profile)
-    if method in DDPG_VARIANTS:
+    if method in LEARNERS:
         from reacher.training import ActorPolicy
 
         result, extra["diagnostics"] = _train_and_diagnose(spec, profile, env_kwargs)
@@ -364,7 +380,7 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
         policy = JacobianPolicy()
     else:
         raise ValueError(f"unknown method {method!r} in run {spec}; expected one of "
-                         f"{[*DDPG_VARIANTS, 'inverse_model', 'random', 'constant', 'jacobian']}")
+                         f"{[*LEARNERS, 'inverse_model', 'random', 'constant', 'jacobian']}")
     tests = []
     for test in range(config["tests"]):
         evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test),
@@ -705,7 +721,7 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     for name, declared in EXPERIMENTS.items():
         source = name.replace("training_", "physical_", 1) if declared.budget == "training" else name
         records, specs = load_records(source, measured), run_specs(name, target)
-        unit = {"pretrain": "batch"}.get(declared.method, "step" if declared.method in DDPG_VARIANTS else "run")
+        unit = {"pretrain": "batch"}.get(declared.method, "step" if declared.method in LEARNERS else "run")
         field = {"step": "steps", "batch": "batches"}.get(unit)
         config = specs[0].config
         target_units = config[field] if field else 1

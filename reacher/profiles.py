@@ -116,6 +116,12 @@ class Profile:
     # version) with 6.2's runs, batches and DDPG budget, and one Dart memory.
     dart_memory_episodes: int
     """Random-action episodes of 1000 steps of the Dart reacher's colour frames (the thesis does not say)."""
+    endtoend_runs: int
+    """Runs of each variant learning end to end from pixels (the thesis: 1, of the asynchronous one)."""
+    endtoend_steps: int
+    """Environment steps of each (the thesis does not say; full: 6.1's 1 600 000)."""
+    endtoend_test_episodes: int
+    """Test episodes of each end-to-end actor (the thesis: 500)."""
 
 
 PROFILES: dict[str, Profile] = {
@@ -161,6 +167,9 @@ PROFILES: dict[str, Profile] = {
         hybrid_runs=2,
         hybrid_steps=1500,
         dart_memory_episodes=2,
+        endtoend_runs=1,
+        endtoend_steps=1500,
+        endtoend_test_episodes=20,
     ),
     "quick": Profile(
         name="quick",
@@ -204,6 +213,9 @@ PROFILES: dict[str, Profile] = {
         hybrid_runs=3,
         hybrid_steps=100000,
         dart_memory_episodes=100,
+        endtoend_runs=1,
+        endtoend_steps=100000,
+        endtoend_test_episodes=500,
     ),
     "full": Profile(
         name="full",
@@ -247,6 +259,9 @@ PROFILES: dict[str, Profile] = {
         hybrid_runs=3,
         hybrid_steps=1600000,
         dart_memory_episodes=1000,
+        endtoend_runs=1,
+        endtoend_steps=1600000,
+        endtoend_test_episodes=500,
     ),
 }
 
@@ -356,6 +371,18 @@ class StateModelConfig:
     batch_size: int = 250
     learning_rate: float = 1e-3
     """Adam's (the thesis names Adam without its rate; Keras' default)."""
+
+
+@dataclass(frozen=True)
+class PixelNetworkConfig:
+    """The two convolutional layers that replace the state input of actor and critic when the DDPG
+    variants learn end to end from pixels (thesis 6.3: "Two convolutional layers were added to
+    process the visual information both for the actor and the critic"; their sizes are lost). We
+    take the state models' encoder (:class:`StateModelConfig`): 16 filters of 5×5, stride 2, twice."""
+
+    conv_filters: tuple[int, ...] = (16, 16)
+    kernel_size: int = 5
+    stride: int = 2
 
 
 CHOICES: dict[str, tuple[str, ...]] = {

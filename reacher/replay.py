@@ -1,4 +1,5 @@
-"""The replay memory of the DDPG baseline: a ring buffer of transitions in one tensor."""
+"""The replay memory of the DDPG baseline: a ring buffer of transitions in one tensor, or, for
+frames (thesis 6.3, end to end), in uint8 tensors of frames beside one of the rest."""
 
 from __future__ import annotations
 
@@ -44,4 +45,48 @@ class ReplayBuffer:
 
     def load_state_dict(self, state: dict) -> None:
         self.size, self.position = state["size"], state["position"]
+        self.rows[: self.size] = state["rows"].to(self.device)
+
+
+class FrameReplayBuffer:
+    """:class:`ReplayBuffer`'s interface for frame observations: the frames s and s' as uint8
+    (capacity, H, W, C) tensors (a quarter of float32's memory: 100 000 transitions of 64×64 grey
+    frames take 0.8 GB), actions, rewards and terminal flags in a float row beside them."""
+
+    def __init__(self, capacity: int, frame_shape: tuple[int, ...], action_dim: int,
+                 device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> None:
+        self.capacity, self.action_dim = capacity, action_dim
+        self.device = torch.device(device)
+        self.frames = torch.zeros(capacity, *frame_shape, dtype=torch.uint8, device=self.device)
+        self.next_frames = torch.zeros_like(self.frames)
+        self.rows = torch.zeros(capacity, action_dim + 2, device=self.device)
+        self.generator = generator
+        self.size = 0
+        self.position = 0
+
+    def add(self, state, action, reward: float, next_state, terminal: bool) -> None:
+        a = self.action_dim
+        self.frames[self.position] = torch.as_tensor(state)
+        self.next_frames[self.position] = torch.as_tensor(next_state)
+        row = self.rows[self.position]
+        row[:a] = torch.as_tensor(action)
+        row[a] = reward
+        row[a + 1] = float(terminal)
+        self.position = (self.position + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
+        """(frames, actions, rewards, next frames, terminal flags) of ``batch_size`` random rows."""
+        index = torch.randint(0, self.size, (batch_size,), generator=self.generator, device=self.device)
+        rows, a = self.rows[index], self.action_dim
+        return self.frames[index], rows[:, :a], rows[:, a], self.next_frames[index], rows[:, a + 1]
+
+    def state_dict(self) -> dict:
+        return {"frames": self.frames[: self.size].cpu().clone(), "next_frames": self.next_frames[: self.size].cpu().clone(),
+                "rows": self.rows[: self.size].cpu().clone(), "size": self.size, "position": self.position}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.size, self.position = state["size"], state["position"]
+        self.frames[: self.size] = state["frames"].to(self.device)
+        self.next_frames[: self.size] = state["next_frames"].to(self.device)
         self.rows[: self.size] = state["rows"].to(self.device)

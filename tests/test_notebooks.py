@@ -199,6 +199,12 @@ def check_pixel_tables(tables):
                                     ("forward model on the full autoencoder's code", "next code MSE", "unchanged code's MSE")]:
         assert errors.loc[model, [error, yardstick]].notna().all(), model
     assert errors.loc["variational autoencoder", ["KL per frame", "active code units"]].notna().all()
+    endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment")
+    assert len(endtoend) == 4 and (endtoend["n"] == smoke.endtoend_runs).all()
+    assert endtoend.loc["end-to-end asynchronous DDPG", "thesis mean"] == 87
+    speed = pd.read_csv(tables / "pixelTrainingSpeed.csv")
+    assert len(speed) == 7 and (speed["steps/s"] > 0).all()
+    assert set(speed.query("observation == 'pixels'")["learner"]) == {"ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

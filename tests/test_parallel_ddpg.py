@@ -4,6 +4,7 @@ update rule and schedule, their resumption; and the baseline's terminal/truncati
 import copy
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -88,7 +89,7 @@ def test_a_resumed_parallel_run_goes_on_from_its_checkpoint(tmp_path):
 
 def test_the_distributed_update_follows_its_listing_on_a_hand_made_buffer():
     hp = get_hyperparameters(tau=0.1)
-    shared = SharedNetworks(4, 2, hp, seed=0)
+    shared = SharedNetworks(gym.spaces.Box(-1, 1, (4,)), 2, hp, seed=0)
     reference = copy.deepcopy({"actor": shared.actor, "critic": shared.critic, "actor_target": shared.actor_target,
                                "critic_target": shared.critic_target})
     generator = torch.Generator().manual_seed(0)

@@ -29,9 +29,9 @@ from tqdm.auto import tqdm
 import reacher  # noqa: F401  (registers the environments)
 from reacher.checkpoints import load_checkpoint, save_checkpoint
 from reacher.exploration import OrnsteinUhlenbeckNoise
-from reacher.models import Actor, Critic, soft_update
+from reacher.models import Actor, Critic, actor_and_critic, is_frame_space, soft_update
 from reacher.profiles import Hyperparameters
-from reacher.replay import ReplayBuffer
+from reacher.replay import FrameReplayBuffer, ReplayBuffer
 
 
 class DDPG:
@@ -52,17 +52,19 @@ class DDPG:
         self.device, self.seed = torch.device(device), seed
         self.env = gym.make(env_id, max_episode_steps=hp.max_episode_steps, **(env_kwargs or {})) \
             if env_id.startswith("reacher/") else gym.make(env_id, **(env_kwargs or {}))
-        state_dim, action_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
+        observation_space, action_dim = self.env.observation_space, self.env.action_space.shape[0]
         self.action_low = self.env.action_space.low.astype(np.float64)
         self.action_high = self.env.action_space.high.astype(np.float64)
         torch.manual_seed(seed)
-        self.actor = Actor(state_dim, action_dim, hp.actor_hidden, hp.actor_output).to(self.device)
-        self.critic = Critic(state_dim, action_dim, hp.critic_hidden).to(self.device)
+        actor, critic = actor_and_critic(observation_space, action_dim, hp)  # conv fronts where it observes frames
+        self.actor, self.critic = actor.to(self.device), critic.to(self.device)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
-        self.memory = ReplayBuffer(hp.replay_size, state_dim, action_dim, self.device, self.generator)
+        self.memory = FrameReplayBuffer(hp.replay_size, observation_space.shape, action_dim, self.device, self.generator) \
+            if is_frame_space(observation_space) else \
+            ReplayBuffer(hp.replay_size, observation_space.shape[0], action_dim, self.device, self.generator)
         self.noise = OrnsteinUhlenbeckNoise(action_dim, hp.ou_theta, hp.ou_sigma, hp.ou_dt,
                                             rng=np.random.default_rng([seed, 1]), reset=hp.ou_reset)
         self.env.reset(seed=seed)  # seeds the environment's generator; episodes reset without a seed

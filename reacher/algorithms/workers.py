@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 
 from reacher.checkpoints import load_checkpoint, save_checkpoint
 from reacher.exploration import OrnsteinUhlenbeckNoise
-from reacher.models import Actor, Critic
+from reacher.models import actor_and_critic
 from reacher.profiles import Hyperparameters
 
 
@@ -52,10 +52,9 @@ class SharedAdam(torch.optim.Adam):
 class SharedNetworks:
     """θ_μ, θ_Q, θ_μ⁻, θ_Q⁻ and their optimisers, in shared memory."""
 
-    def __init__(self, state_dim: int, action_dim: int, hp: Hyperparameters, seed: int) -> None:
+    def __init__(self, observation_space: gym.Space, action_dim: int, hp: Hyperparameters, seed: int) -> None:
         torch.manual_seed(seed)
-        self.actor = Actor(state_dim, action_dim, hp.actor_hidden, hp.actor_output)
-        self.critic = Critic(state_dim, action_dim, hp.critic_hidden)
+        self.actor, self.critic = actor_and_critic(observation_space, action_dim, hp)  # conv fronts for frames
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         for network in (self.actor, self.critic, self.actor_target, self.critic_target):
             network.share_memory()
@@ -225,7 +224,7 @@ class ParallelDDPG:
                              f"(it ran reinforcement learning on CPUs only); use device='cpu'")
         self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
         env = make_env(env_id, self.env_kwargs, hyperparameters)
-        self.networks = SharedNetworks(env.observation_space.shape[0], env.action_space.shape[0], hyperparameters, seed)
+        self.networks = SharedNetworks(env.observation_space, env.action_space.shape[0], hyperparameters, seed)
 
     def worker_args(self) -> tuple:
         """Arguments of ``worker`` beyond the common ones (the distributed variant's lock)."""

@@ -7,7 +7,8 @@ __all__ = ["DartReacherEnv", "PlanarReacherEnv", "PlanarReacherVecEnv", "registe
 
 
 def register_environments() -> None:
-    """Register ``reacher/PlanarReacher-v0``, ``reacher/DartReacher-v0`` and
+    """Register ``reacher/PlanarReacher-v0``, ``reacher/PixelPlanarReacher-v0`` (the same observing
+    its 64×64 grey frames only: thesis 6.3's end-to-end learning), ``reacher/DartReacher-v0`` and
     ``reacher/EncodedPlanarReacher-v0`` (the planar one seen through a state model of
     :mod:`reacher.representations`, imported only when made) (idempotent)."""
     import gymnasium
@@ -17,6 +18,13 @@ def register_environments() -> None:
             id="reacher/PlanarReacher-v0",
             entry_point="reacher.envs.planar:PlanarReacherEnv",
             vector_entry_point="reacher.envs.planar:PlanarReacherVecEnv",
+        )
+    if "reacher/PixelPlanarReacher-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="reacher/PixelPlanarReacher-v0",
+            entry_point="reacher.envs.planar:PlanarReacherEnv",
+            vector_entry_point="reacher.envs.planar:PlanarReacherVecEnv",
+            kwargs={"observation": "pixels"},
         )
     if "reacher/DartReacher-v0" not in gymnasium.registry:
         gymnasium.register(id="reacher/DartReacher-v0", entry_point="reacher.envs.dart:DartReacherEnv")
