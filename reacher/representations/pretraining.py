@@ -234,7 +234,7 @@ def pixel_heldout_errors(model: nn.Module, memory: RandomActionMemory, max_frame
             frames = batch["frames"]
             true = as_input(frames)
             sums["reconstruction_mse"] = sums.get("reconstruction_mse", 0.0) + float(((model.reconstruct(frames) - true) ** 2).mean((1, 2, 3)).sum())
-            mean = model.mean_frame if model.mean_removal else torch.from_numpy(memory.mean_frame).to(device).view(1, *true.shape[1:])
+            mean = model.mean_frame if model.mean_removal else as_input(torch.from_numpy(memory.mean_frame * 255.0)[None]).to(device)
             sums["mean_frame_mse"] = sums.get("mean_frame_mse", 0.0) + float(((mean - true) ** 2).mean((1, 2, 3)).sum())
             if model.kind == "vae":
                 units = model.kl_per_unit(frames) * len(frames)
