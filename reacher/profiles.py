@@ -214,7 +214,7 @@ PROFILES: dict[str, Profile] = {
         hybrid_steps=100000,
         dart_memory_episodes=100,
         endtoend_runs=1,
-        endtoend_steps=100000,
+        endtoend_steps=30000,
         endtoend_test_episodes=500,
     ),
     "full": Profile(
