@@ -91,24 +91,20 @@ def architecture_table(model: nn.Module, batch: int = 2) -> pd.DataFrame:
     import pandas as pd
 
     rows: list[dict[str, Any]] = []
-    hooks = []
+
+    def record(name: str, module: nn.Module) -> Any:
+        def hook(_: nn.Module, inputs: Any, output: Any) -> None:
+            rows.append({"layer": name, "type": type(module).__name__,
+                         "output shape": tuple(output.shape[1:]) if isinstance(output, torch.Tensor) else "",
+                         "parameters": sum(p.numel() for p in module.parameters())})
+        return hook
+
     teacher = getattr(model, "teacher", None)
-    skipped = {id(m) for m in teacher.modules()} if teacher is not None else set()
-    for name, module in model.named_modules():
-        if id(module) in skipped and module is not teacher:
-            continue
-        if module is teacher or not list(module.children()):  # leaves only, and the teacher whole
-            def record(module: nn.Module, inputs: Any, output: torch.Tensor, name: str = name) -> None:
-                rows.append({"layer": name, "type": type(module).__name__,
-                             "output shape": tuple(output.shape[1:]) if isinstance(output, torch.Tensor) else "",
-                             "parameters": sum(p.numel() for p in module.parameters())})
-            if module is teacher:
-                hooks.append(module.to_code.register_forward_hook(
-                    lambda m, i, o, name=name: rows.append({"layer": f"{name} (frozen)", "type": type(teacher).__name__,
-                                                            "output shape": tuple(o.shape[1:]),
-                                                            "parameters": sum(p.numel() for p in teacher.parameters())})))
-            else:
-                hooks.append(module.register_forward_hook(record))
+    inside_teacher = {id(m) for m in teacher.modules()} if teacher is not None else set()
+    hooks = [module.register_forward_hook(record(name, module)) for name, module in model.named_modules()
+             if id(module) not in inside_teacher and not list(module.children())]  # leaves only
+    if teacher is not None:  # one row; its encode() never calls its forward(), so hook the layer its code leaves
+        hooks.append(teacher.to_code.register_forward_hook(record("teacher (frozen)", teacher)))
     channels = getattr(model, "channels", 1)
     frames = torch.zeros(batch, 64, 64, channels, dtype=torch.uint8)
     dummy = {"frames": frames, "next_frames": frames, "states": torch.zeros(batch, STATE_DIM),

@@ -107,49 +107,70 @@ class InternalModel(nn.Module):
         return {"state": state_loss(self.predict_states(batch["frames"]), batch["states"])}
 
 
-class StateAutoencoder(nn.Module):
-    """Frame → conv encoder → ``latent`` linear units (the RL state) → decoder → frame; the physical
-    states are a linear function of the code. Loss: reconstruction MSE + state loss."""
+class FrameAutoencoder(nn.Module):
+    """Frame → conv encoder → ``latent`` linear code (the RL state) → transposed-conv decoder →
+    frame. With ``mean_removal`` the memory's mean frame is subtracted before the encoder and added
+    back after the decoder. The core of 6.2's :class:`StateAutoencoder` and of 6.3's
+    :class:`~reacher.representations.pixel_models.PixelAutoencoder`."""
 
-    kind = "autoencoder"
     needs_next_frames = False
 
-    def __init__(self, config: StateModelConfig = StateModelConfig(), mean_removal: bool = False,
-                 mean_frame: Any = None) -> None:
+    def __init__(self, config: StateModelConfig, mean_removal: bool, mean_frame: Any = None, channels: int = 1) -> None:
         super().__init__()
-        self.config, self.mean_removal = config, mean_removal
-        self.encoder = ConvEncoder(config)
+        self.config, self.mean_removal, self.channels = config, mean_removal, channels
+        self.encoder = ConvEncoder(config, channels=channels)
         self.to_code = nn.Linear(self.encoder.features, config.latent)
-        self.decoder = ConvDecoder(config, self.encoder, config.latent)
-        self.to_states = nn.Linear(config.latent, STATE_DIM)
-        side = 64
-        mean = torch.zeros(1, 1, side, side) if mean_frame is None else torch.as_tensor(mean_frame).view(1, 1, side, side)
-        self.register_buffer("mean_frame", mean.to(torch.float32))
+        self.decoder = ConvDecoder(config, self.encoder, config.latent, channels)
+        self.register_buffer("mean_frame", mean_frame_buffer(mean_frame, channels))
         self.code_dim = config.latent
 
-    def build_kwargs(self) -> dict[str, Any]:
-        return {"mean_removal": self.mean_removal}
-
-    def _centred(self, frames: torch.Tensor) -> torch.Tensor:
+    def centred(self, frames: torch.Tensor) -> torch.Tensor:
         x = as_input(frames)
         return x - self.mean_frame if self.mean_removal else x
 
     def encode(self, frames: torch.Tensor) -> torch.Tensor:
-        return self.to_code(self.encoder(self._centred(frames)))
+        return self.to_code(self.encoder(self.centred(frames)))
+
+    def reconstruct(self, frames: torch.Tensor) -> torch.Tensor:
+        """The decoded frame on the [0, 1] scale, (N, C, S, S), the mean added back where it was removed."""
+        decoded = self.decoder(self.encode(frames))
+        return decoded + self.mean_frame if self.mean_removal else decoded
+
+    def code_and_reconstruction_error(self, frames: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The code of ``frames`` and the MSE of its decoding against the (centred) input."""
+        centred = self.centred(frames)
+        code = self.to_code(self.encoder(centred))
+        return code, torch.mean((self.decoder(code) - centred) ** 2)
+
+
+def mean_frame_buffer(mean_frame: Any, channels: int) -> torch.Tensor:
+    """A memory's mean frame, (64, 64) or (64, 64, C), as (1, C, 64, 64) float; zeros where none is given."""
+    if mean_frame is None:
+        return torch.zeros(1, channels, 64, 64)
+    mean = torch.as_tensor(mean_frame, dtype=torch.float32)
+    return (mean.view(1, 1, 64, 64) if mean.dim() == 2 else mean.permute(2, 0, 1).reshape(1, channels, 64, 64)).clone()
+
+
+class StateAutoencoder(FrameAutoencoder):
+    """A :class:`FrameAutoencoder` of grey frames whose code also predicts the physical states
+    linearly. Loss: reconstruction MSE + state loss."""
+
+    kind = "autoencoder"
+
+    def __init__(self, config: StateModelConfig = StateModelConfig(), mean_removal: bool = False,
+                 mean_frame: Any = None) -> None:
+        super().__init__(config, mean_removal, mean_frame)
+        self.to_states = nn.Linear(config.latent, STATE_DIM)
+
+    def build_kwargs(self) -> dict[str, Any]:
+        return {"mean_removal": self.mean_removal}
 
     def predict_states(self, frames: torch.Tensor) -> torch.Tensor:
         return self.to_states(self.encode(frames))
 
-    def reconstruct(self, frames: torch.Tensor) -> torch.Tensor:
-        """The decoded frame in [0, 1]-scale, (N, 1, S, S), with the mean added back where it was removed."""
-        decoded = self.decoder(self.encode(frames))
-        return decoded + self.mean_frame if self.mean_removal else decoded
-
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        centred = self._centred(batch["frames"])
-        code = self.to_code(self.encoder(centred))
-        return {"reconstruction": torch.mean((self.decoder(code) - centred) ** 2),
-                "state": state_loss(self.to_states(code), batch["states"])}
+        code, reconstruction = self.code_and_reconstruction_error(batch["frames"])
+        return {"reconstruction": reconstruction, "state": state_loss(self.to_states(code), batch["states"])}
 
 
 class ForwardModel(nn.Module):

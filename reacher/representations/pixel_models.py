@@ -29,52 +29,26 @@ import torch
 from torch import nn
 
 from reacher.profiles import StateModelConfig
-from reacher.representations.models import ConvDecoder, ConvEncoder, as_input
+from reacher.representations.models import ConvEncoder, FrameAutoencoder, as_input
 
 PIXEL_MODEL_KINDS = ("pixel_autoencoder", "vae", "pixel_inverse", "pixel_forward")
 
 
-def _mean_buffer(mean_frame: Any, channels: int) -> torch.Tensor:
-    if mean_frame is None:
-        return torch.zeros(1, channels, 64, 64)
-    mean = torch.as_tensor(mean_frame, dtype=torch.float32)
-    return (mean.view(1, 1, 64, 64) if mean.dim() == 2 else mean.permute(2, 0, 1).reshape(1, channels, 64, 64)).clone()
-
-
-class PixelAutoencoder(nn.Module):
-    """Frame → encoder → ``latent`` linear code (the RL state) → decoder → frame; MSE on pixels."""
+class PixelAutoencoder(FrameAutoencoder):
+    """A :class:`~reacher.representations.models.FrameAutoencoder` of grey or colour frames; MSE on
+    pixels, no physical state."""
 
     kind = "pixel_autoencoder"
-    needs_next_frames = False
 
     def __init__(self, config: StateModelConfig = StateModelConfig(), mean_removal: bool = True,
                  mean_frame: Any = None, channels: int = 1) -> None:
-        super().__init__()
-        self.config, self.mean_removal, self.channels = config, mean_removal, channels
-        self.encoder = ConvEncoder(config, channels=channels)
-        self.to_code = nn.Linear(self.encoder.features, config.latent)
-        self.decoder = ConvDecoder(config, self.encoder, config.latent, channels)
-        self.register_buffer("mean_frame", _mean_buffer(mean_frame, channels))
-        self.code_dim = config.latent
+        super().__init__(config, mean_removal, mean_frame, channels)
 
     def build_kwargs(self) -> dict[str, Any]:
         return {"mean_removal": self.mean_removal, "channels": self.channels}
 
-    def centred(self, frames: torch.Tensor) -> torch.Tensor:
-        x = as_input(frames)
-        return x - self.mean_frame if self.mean_removal else x
-
-    def encode(self, frames: torch.Tensor) -> torch.Tensor:
-        return self.to_code(self.encoder(self.centred(frames)))
-
-    def reconstruct(self, frames: torch.Tensor) -> torch.Tensor:
-        """The decoded frame on the [0, 1] scale, (N, C, S, S), the mean added back where it was removed."""
-        decoded = self.decoder(self.encode(frames))
-        return decoded + self.mean_frame if self.mean_removal else decoded
-
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        centred = self.centred(batch["frames"])
-        return {"reconstruction": torch.mean((self.decoder(self.to_code(self.encoder(centred))) - centred) ** 2)}
+        return {"reconstruction": self.code_and_reconstruction_error(batch["frames"])[1]}
 
 
 class VariationalAutoencoder(PixelAutoencoder):
