@@ -185,6 +185,9 @@ def check_pixel_tables(tables):
 
     smoke = get_profile("smoke")
     summary = pd.read_csv(tables / "experimentsPixels.csv").set_index("experiment")
+    references = ["uniformly random policy", "best constant action"]
+    assert list(summary.index[-2:]) == references and (summary.loc[references, "n"] == smoke.inverse_tests).all()
+    summary = summary.drop(references)
     assert len(summary) == 4 and (summary["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
     assert summary.loc["full autoencoder", "thesis max"] == 25
     assert summary.loc["full autoencoder", "thesis mean"] == pytest.approx(55 / 6)
@@ -199,7 +202,7 @@ def check_pixel_tables(tables):
                                     ("forward model on the full autoencoder's code", "next code MSE", "unchanged code's MSE")]:
         assert errors.loc[model, [error, yardstick]].notna().all(), model
     assert errors.loc["variational autoencoder", ["KL per frame", "active code units"]].notna().all()
-    endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment")
+    endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment").drop(references)
     assert len(endtoend) == 4 and (endtoend["n"] == smoke.endtoend_runs).all()
     assert endtoend.loc["end-to-end asynchronous DDPG", "thesis mean"] == 87
     speed = pd.read_csv(tables / "pixelTrainingSpeed.csv")
