@@ -101,3 +101,19 @@ def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: 
 
 
 __all__ = ["Evaluation", "evaluate_policy", "best_constant_action"]
+
+
+CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
+"""The corners of the action square: an actor saturated into one is a constant action there."""
+
+
+def matching_corner(test: dict[str, Any], env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, float] | None:
+    """The corner of the action square whose constant action scores exactly what ``test`` (a
+    record's test: ``episodes``, ``test_seed``, ``success_rate``, ``mean_steps``) scored on the
+    same episodes, or None. A match means the tested actor acted as that corner in every episode
+    (equal success and mean steps over hundreds of episodes do not happen otherwise)."""
+    for corner in CORNERS:
+        evaluation = evaluate_policy(ConstantPolicy(corner), env_id, episodes=test["episodes"], seed=test["test_seed"])
+        if evaluation.success_rate == test["success_rate"] and np.isclose(evaluation.mean_steps, test["mean_steps"]):
+            return corner
+    return None

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from reacher.evaluation import best_constant_action, evaluate_policy
+from reacher.evaluation import best_constant_action, evaluate_policy, matching_corner
 from reacher.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
 
 
@@ -31,3 +31,18 @@ def test_evaluation_is_reproducible_and_each_env_plays_its_share():
     b = evaluate_policy(RandomPolicy(3), episodes=25, seed=4, num_envs=5)
     np.testing.assert_array_equal(a.lengths, b.lengths)
     assert np.bincount(a.env_index).tolist() == [5] * 5
+
+
+def test_a_corner_actor_is_recognised_by_its_scores_and_nothing_else_is():
+    def test_of(policy, seed=7):
+        result = evaluate_policy(policy, episodes=200, seed=seed)
+        return {"episodes": 200, "test_seed": seed, "success_rate": result.success_rate, "mean_steps": result.mean_steps}
+
+    assert matching_corner(test_of(ConstantPolicy((1.0, -1.0)))) == (1.0, -1.0)
+    assert matching_corner(test_of(ConstantPolicy((-1.0, -1.0)))) == (-1.0, -1.0)
+    # a near-corner action, the random policy and the Jacobian controller are no corner
+    for policy in (ConstantPolicy((0.9, -1.0)), RandomPolicy(0), JacobianPolicy()):
+        assert matching_corner(test_of(policy)) is None
+    # the same corner on other episodes does not match
+    moved = test_of(ConstantPolicy((1.0, 1.0)), seed=5000)  # episodes seeded 5000.., not 7..
+    assert matching_corner({**moved, "test_seed": 7}) is None
