@@ -100,9 +100,6 @@ def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: 
     return table.loc[0, ["shoulder", "elbow"]].to_numpy(dtype=np.float32), table
 
 
-__all__ = ["Evaluation", "evaluate_policy", "best_constant_action"]
-
-
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 """The corners of the action square: an actor saturated into one is a constant action there."""
 
@@ -117,3 +114,7 @@ def matching_corner(test: dict[str, Any], env_id: str = "reacher/PlanarReacher-v
         if evaluation.success_rate == test["success_rate"] and np.isclose(evaluation.mean_steps, test["mean_steps"]):
             return corner
     return None
+
+
+__all__ = ["CORNERS", "Evaluation", "evaluate_policy", "best_constant_action", "matching_corner"]
+
