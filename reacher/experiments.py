@@ -51,7 +51,9 @@ ENCODED = "reacher/EncodedPlanarReacher-v0"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 LEARNERS = (*DDPG_VARIANTS, "drq_ddpg")
 """The thesis' three variants, and beyond it the baseline with random-shift augmentation (6.3)."""
-PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "reacher")
+PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
+PENDULUM_TEST_EPISODES = 10
+"""Test episodes of each implementation on Pendulum-v1 (200 steps each)."""
 
 
 BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
@@ -73,7 +75,8 @@ class Experiment:
     """Its row in the table (the thesis' wording where it has a row)."""
     method: str
     """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, ``"pretrain"`` (a
-    state model of thesis 6.2), or a reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
+    state model of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side), or a
+    reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
     env_id: str = PLANAR
     thesis_section: str = "6.1"
     hyperparameters: tuple[tuple[str, Any], ...] = ()
@@ -120,6 +123,11 @@ class Experiment:
                     "batches": profile.inverse_batches, "batch_size": profile.inverse_batch_size,
                     "tests": profile.dart_inverse_tests if dart else profile.inverse_tests,
                     "test_episodes": profile.dart_test_episodes if dart else profile.test_episodes}
+        if self.method == "sb3_comparison":
+            from reacher.sb3_baseline import PENDULUM_HYPERPARAMETERS
+
+            return {"runs": 1, "steps": profile.pendulum_steps, "test_episodes": PENDULUM_TEST_EPISODES,
+                    "hyperparameters": PENDULUM_HYPERPARAMETERS}
         protocol = {"runs": 1, "tests": profile.inverse_tests, "test_episodes": profile.test_episodes}
         if self.method == "constant":
             protocol.update(grid=profile.constant_action_grid, grid_episodes=profile.constant_action_episodes)
@@ -140,7 +148,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("training_ddpg", "DDPG baseline", "ddpg", thesis_section="5.3", budget="training"),
     Experiment("training_distributed_ddpg", "distributed DDPG", "distributed_ddpg", thesis_section="5.3", budget="training"),
     Experiment("training_async_ddpg", "asynchronous DDPG", "async_ddpg", thesis_section="5.3", budget="training"),
-    # the external check (docs/design.md §5): our baseline on Gymnasium's MuJoCo reacher, free software now
+    # the external checks (docs/design.md §5): our baseline beside Stable-Baselines3's on Pendulum-v1, and
+    # on Gymnasium's MuJoCo reacher, free software now
+    Experiment("pendulum_sb3_check", "our DDPG and Stable-Baselines3's, Pendulum-v1", "sb3_comparison", "Pendulum-v1",
+               "5.3, external check"),
     Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
                budget="mujoco"),
 ]}
@@ -347,8 +358,8 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     started = time.time()
     source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
     learning, extra, env_kwargs = None, {}, {}
-    if method == "pretrain":
-        extra = _pretrain(spec, profile)
+    if method in ("pretrain", "sb3_comparison"):
+        extra = _pretrain(spec, profile) if method == "pretrain" else _compare_with_sb3(spec)
         return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
                 "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
                 "started": started, "wall_time": time.time() - started, **extra, "tests": []}
@@ -415,6 +426,17 @@ def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
     return {"model": spec.model_path(profile).name, "training_wall_time": result.wall_time,
             "batches_per_second": result.batches_per_second, "memory": memory.spec.name,
             "errors": heldout_errors(result.model, memory), "losses": result.losses.to_dict(orient="list")}
+
+
+def _compare_with_sb3(spec: RunSpec) -> dict[str, Any]:
+    """Our DDPG and SB3's trained side by side (:func:`reacher.sb3_baseline.compare_on_pendulum`):
+    both learning curves and both test returns."""
+    from reacher.sb3_baseline import compare_on_pendulum
+
+    started = time.time()
+    curves, tests = compare_on_pendulum(spec.config["steps"], seed=spec.seed, test_episodes=spec.config["test_episodes"])
+    return {"training_wall_time": time.time() - started, "curves": curves.to_dict(orient="list"),
+            "comparison": tests.to_dict(orient="list")}
 
 
 def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -721,7 +743,8 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     for name, declared in EXPERIMENTS.items():
         source = name.replace("training_", "physical_", 1) if declared.budget == "training" else name
         records, specs = load_records(source, measured), run_specs(name, target)
-        unit = {"pretrain": "batch"}.get(declared.method, "step" if declared.method in LEARNERS else "run")
+        steps = declared.method in (*LEARNERS, "sb3_comparison")
+        unit = {"pretrain": "batch"}.get(declared.method, "step" if steps else "run")
         field = {"step": "steps", "batch": "batches"}.get(unit)
         config = specs[0].config
         target_units = config[field] if field else 1
