@@ -38,6 +38,7 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         check_environment_tables(tables)
     if path.stem == "03_training_algorithms":
         check_hyperparameter_table(tables / "hyperparameters.csv")
+        check_pendulum_table(tables / "pendulumCheck.csv")
     if path.stem == "04_physical_states":
         check_physical_states_numbers(tables)
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
@@ -76,6 +77,23 @@ def check_hyperparameter_table(csv):
     for parameter, value in zip(table["parameter"], table["value"]):
         assert str(value) == str(getattr(hp, labels[parameter])), parameter
     assert list(table["parameter"][:6]) == list(THESIS_HYPERPARAMETERS.values())
+
+
+def check_pendulum_table(csv):
+    """The Pendulum-v1 check is the runner's record (read back, not retrained in the notebook): both
+    implementations' test returns, each within what a 200-step Pendulum episode can return."""
+    import pandas as pd
+
+    from reacher.experiments import load_records
+
+    (record,) = load_records("pendulum_sb3_check", "smoke")
+    table = pd.read_csv(csv)
+    assert table["implementation"].tolist() == ["ours", "Stable-Baselines3"]
+    assert table["test return (mean)"].tolist() == pytest.approx(record["comparison"]["test return (mean)"])
+    assert ((-3300 < table["test return (mean)"]) & (table["test return (mean)"] < 0)).all()
+    curves = pd.DataFrame(record["curves"])
+    assert set(curves["implementation"]) == {"ours", "Stable-Baselines3"}
+    assert curves["step"].max() <= record["config"]["steps"]
 
 
 def check_physical_states_numbers(tables):
