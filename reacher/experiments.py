@@ -52,8 +52,6 @@ DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
 LEARNERS = (*DDPG_VARIANTS, "drq_ddpg")
 """The thesis' three variants, and beyond it the baseline with random-shift augmentation (6.3)."""
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
-PENDULUM_TEST_EPISODES = 10
-"""Test episodes of each implementation on Pendulum-v1 (200 steps each)."""
 
 
 BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
@@ -124,7 +122,7 @@ class Experiment:
                     "tests": profile.dart_inverse_tests if dart else profile.inverse_tests,
                     "test_episodes": profile.dart_test_episodes if dart else profile.test_episodes}
         if self.method == "sb3_comparison":
-            from reacher.sb3_baseline import PENDULUM_HYPERPARAMETERS
+            from reacher.sb3_baseline import PENDULUM_HYPERPARAMETERS, PENDULUM_TEST_EPISODES
 
             return {"runs": 1, "steps": profile.pendulum_steps, "test_episodes": PENDULUM_TEST_EPISODES,
                     "hyperparameters": PENDULUM_HYPERPARAMETERS}
@@ -358,8 +356,9 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     started = time.time()
     source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
     learning, extra, env_kwargs = None, {}, {}
-    if method in ("pretrain", "sb3_comparison"):
-        extra = _pretrain(spec, profile) if method == "pretrain" else _compare_with_sb3(spec)
+    untested = {"pretrain": _pretrain, "sb3_comparison": _compare_with_sb3}  # runs with no policy test of ours
+    if method in untested:
+        extra = untested[method](spec, profile)
         return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
                 "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
                 "started": started, "wall_time": time.time() - started, **extra, "tests": []}
@@ -428,15 +427,13 @@ def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
             "errors": heldout_errors(result.model, memory), "losses": result.losses.to_dict(orient="list")}
 
 
-def _compare_with_sb3(spec: RunSpec) -> dict[str, Any]:
+def _compare_with_sb3(spec: RunSpec, profile: str) -> dict[str, Any]:
     """Our DDPG and SB3's trained side by side (:func:`reacher.sb3_baseline.compare_on_pendulum`):
     both learning curves and both test returns."""
     from reacher.sb3_baseline import compare_on_pendulum
 
-    started = time.time()
     curves, tests = compare_on_pendulum(spec.config["steps"], seed=spec.seed, test_episodes=spec.config["test_episodes"])
-    return {"training_wall_time": time.time() - started, "curves": curves.to_dict(orient="list"),
-            "comparison": tests.to_dict(orient="list")}
+    return {"curves": curves.to_dict(orient="list"), "comparison": tests.to_dict(orient="list")}
 
 
 def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[str, Any]]:

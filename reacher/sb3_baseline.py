@@ -38,9 +38,11 @@ PENDULUM_HYPERPARAMETERS = {"actor_learning_rate": 1e-3, "critic_learning_rate":
 """Settings for Pendulum-v1 given to both implementations (those of RL Zoo's DDPG, which learns
 it in 20 000 steps; the reacher's τ = 0.001 and learning rates of 1e-4 are far slower there).
 The L2 term is all but switched off and the warm-up acts at random, as SB3 does."""
+PENDULUM_TEST_EPISODES = 10
+"""Test episodes of each implementation's deterministic policy on Pendulum-v1 (200 steps each)."""
 
 
-def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = 10):
+def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = PENDULUM_TEST_EPISODES):
     """Our DDPG and SB3's, matched, trained ``steps`` on ``Pendulum-v1``: their episode returns
     while learning and the mean return of their deterministic policies afterwards."""
     import pandas as pd

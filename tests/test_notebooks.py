@@ -80,7 +80,7 @@ def check_hyperparameter_table(csv):
 
 
 def check_pendulum_table(csv):
-    """The Pendulum-v1 check is the runner's record (read back, not retrained in the notebook): both
+    """The Pendulum-v1 table holds the numbers of the runner's record ``pendulum_sb3_check``: both
     implementations' test returns, each within what a 200-step Pendulum episode can return."""
     import pandas as pd
 
