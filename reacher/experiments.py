@@ -11,8 +11,9 @@ run. ::
 
 or from a shell, ``python -m reacher.experiments run physical_ddpg --profile quick``.
 
-Runs go to a pool of spawned processes, one per core by default; a run of a parallel variant
-asks for as many cores as it has workers (at most the pool's) and runs when they are free. Each
+Runs go to a pool of spawned processes, one per core by default; a run of a parallel variant in
+worker processes asks for as many cores as it has workers (at most the pool's) and runs when they
+are free, one in the lockstep schedule takes one core like any other run. Each
 finished run is written atomically at once; a training in progress checkpoints under
 ``checkpoints/`` beside the records, so a sweep that is interrupted (Ctrl-C, a killed process, a
 lost machine) and started again resumes the runs it was in and reruns nothing finished, unless
@@ -43,12 +44,13 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from reacher import paths
-from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, get_profile
+from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, get_profile, key_hyperparameters
 from reacher.reporting import write_atomic
 
 PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
 ENCODED = "reacher/EncodedPlanarReacher-v0"
 DDPG_VARIANTS = ("ddpg", "distributed_ddpg", "async_ddpg")
+PARALLEL_VARIANTS = DDPG_VARIANTS[1:]
 LEARNERS = (*DDPG_VARIANTS, "drq_ddpg")
 """The thesis' three variants, and beyond it the baseline with random-shift augmentation (6.3)."""
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
@@ -98,10 +100,12 @@ class Experiment:
             protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
                         "diagnostic_steps": profile.diagnostic_steps}
             overrides = dict(self.hyperparameters)
-            if self.method in ("distributed_ddpg", "async_ddpg"):
+            if self.method in PARALLEL_VARIANTS:
                 protocol["workers"] = overrides["workers"] = workers
-            # every hyperparameter, so that changed defaults never reuse a stale run
-            protocol["hyperparameters"] = dataclasses.asdict(get_hyperparameters(**overrides))
+                overrides.setdefault("schedule", profile.parallel_schedule)
+            # every hyperparameter, so that changed defaults never reuse a stale run (those added
+            # since the first records only where they differ from their default: the old keys stay)
+            protocol["hyperparameters"] = key_hyperparameters(get_hyperparameters(**overrides))
             if self.representation:
                 protocol["runs"] = runs * profile.pretrain_runs
                 protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
@@ -139,6 +143,11 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("physical_distributed_ddpg", "distributed DDPG", "distributed_ddpg"),
     Experiment("physical_async_ddpg", "asynchronous DDPG", "async_ddpg"),
     Experiment("physical_inverse_model_dart", "inverse model, Dart", "inverse_model", DART),
+    # the parallel variants in the lockstep schedule beside the rows above (the same protocol otherwise)
+    Experiment("physical_distributed_ddpg_lockstep", "distributed DDPG, lockstep", "distributed_ddpg",
+               thesis_section="6.1, schedules", hyperparameters=(("schedule", "lockstep"),)),
+    Experiment("physical_async_ddpg_lockstep", "asynchronous DDPG, lockstep", "async_ddpg",
+               thesis_section="6.1, schedules", hyperparameters=(("schedule", "lockstep"),)),
     Experiment("reference_random", "uniformly random policy", "random"),
     Experiment("reference_constant", "best constant action", "constant"),
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
@@ -256,9 +265,14 @@ class RunSpec:
         return f"seed{self.seed:04d}-{self.key}.json"
 
     @property
+    def lockstep(self) -> bool:
+        """Whether the run is a parallel variant's in the lockstep schedule (one process)."""
+        return self.config.get("hyperparameters", {}).get("schedule") == "lockstep"
+
+    @property
     def cores(self) -> int:
-        """Cores the run keeps busy: one, or one per worker of a parallel variant."""
-        return int(self.config.get("workers", 1))
+        """Cores the run keeps busy: one, or one per worker of a parallel variant in worker processes."""
+        return 1 if self.lockstep else int(self.config.get("workers", 1))
 
     def path(self, profile: str) -> Path:
         return paths.results_dir(profile) / self.experiment.name / self.filename
@@ -294,9 +308,10 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     declared = experiment(name)
     protocol = declared.protocol(profile)
     runs = protocol.pop("runs")
-    # the parallel variants update shared CPU memory and the reference policies need no device:
-    # their runs are the same whatever device is asked for
-    if declared.method not in ("ddpg", "drq_ddpg", "inverse_model", "pretrain"):
+    # the parallel variants' worker processes update shared CPU memory and the reference policies
+    # need no device: their runs are the same whatever device is asked for
+    lockstep = protocol.get("hyperparameters", {}).get("schedule") == "lockstep"
+    if declared.method not in ("ddpg", "drq_ddpg", "inverse_model", "pretrain") and not lockstep:
         device = "cpu"
     config = {"method": declared.method, "env_id": declared.env_id, "device": device, **protocol}
     if declared.teacher:  # run i learns the codes of the teacher's run i
@@ -395,9 +410,14 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     for test in range(config["tests"]):
         evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test),
                                      **env_kwargs)
+        # each episode's steps too (in the order of its sub-environments' seeds), so that any other
+        # success threshold can be computed from the record later
+        order = np.argsort(evaluation.env_index, kind="stable")
         tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": evaluation.episodes,
                       "success_rate": evaluation.success_rate, "mean_steps": evaluation.mean_steps,
-                      "mean_return": evaluation.mean_return})
+                      "mean_return": evaluation.mean_return,
+                      "episode_steps": [int(n) for n in np.asarray(evaluation.lengths)[order]],
+                      "episode_successes": [bool(x) for x in np.asarray(evaluation.successes)[order]]})
     return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
             "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
@@ -722,6 +742,7 @@ def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:
 
 
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
+                                     "6.1, schedules": "04",
                                      "6.2, pretraining": "05", "6.2": "05", "6.3, pretraining": "06", "6.3": "06"}
 """The notebook that shows each thesis section's experiments."""
 
@@ -731,7 +752,8 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     records hold: core-seconds per environment step (DDPG variants), per batch (pretrainings) or
     per run (the rest), times ``target``'s steps or batches; what a run spends besides (its tests,
     a memory's generation) scales with its test episodes. A parallel variant is charged every
-    core of the machine it ran on (its workers filled them), any other run one core. Notebook
+    core of the machine it ran on (its workers filled them) in the process schedule, one in the
+    lockstep schedule; any other run one core. Notebook
     03's single runs are charged at the rate of the same variant's 6.1 runs (the same code on the
     same arm). An experiment with no such record has no estimate (NaN)."""
     measured = get_profile(measured) if isinstance(measured, str) else measured
@@ -748,8 +770,9 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
         target_episodes = config.get("tests", 0) * config.get("test_episodes", 0)
         per_unit = other = np.nan
         if records:
-            parallel = declared.method in ("distributed_ddpg", "async_ddpg")
-            cores = np.array([r["machine"]["cpu_count"] if parallel else 1 for r in records])
+            # worker processes filled every core of their machine; a lockstep run took one
+            cores = np.array([r["machine"]["cpu_count"] if r["config"].get("workers") and
+                              r["config"]["hyperparameters"].get("schedule") != "lockstep" else 1 for r in records])
             wall = np.array([r["wall_time"] for r in records])
             # a resumed run's training time adds up over its attempts, its wall time is the last one's
             training = np.minimum(wall, [r.get("training_wall_time") or (r["wall_time"] if field else 0.0)
@@ -785,11 +808,20 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--address", default=None, help="the Ray cluster (HOST:PORT or auto) for --backend ray")
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="replace one number of the profile, e.g. --set physical_runs=5")
-    commands.add_parser("list", help="list the declared experiments")
+    listing = commands.add_parser("list", help="list the declared experiments, with their runs found and expected")
+    listing.add_argument("--profile", default="quick")
+    listing.add_argument("--device", default="cpu")
     args = parser.parse_args(argv)
     if args.command == "list":
+        try:
+            profile = get_profile(args.profile)
+        except ValueError as error:
+            sys.exit(f"error: {error}")
         for name, declared in EXPERIMENTS.items():
-            print(f"{name:32s} {declared.label} ({declared.method}, {declared.env_id}, thesis {declared.thesis_section})")
+            specs = run_specs(declared, profile, args.device)
+            found = sum(spec.path(profile.name).exists() for spec in specs)
+            print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
+                  f"{declared.thesis_section}) {found}/{len(specs)}")
         return
     try:
         overrides = {}

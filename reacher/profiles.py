@@ -53,6 +53,10 @@ class Profile:
     """Environment steps of each variant's run for its learning curve (all workers together)."""
     training_workers: int
     """Workers of the distributed and the asynchronous variant."""
+    parallel_schedule: str
+    """The schedule (``Hyperparameters.schedule``) of every run of the parallel variants that does
+    not name one: ``"processes"`` where the committed records were made so, ``"lockstep"`` at
+    ``full`` (the thesis' budget is affordable on a few cores only so)."""
     speed_steps: int
     """Timed steps of the training throughput measurement (per worker for the parallel ones)."""
     pendulum_steps: int
@@ -141,6 +145,7 @@ PROFILES: dict[str, Profile] = {
         training_runs=1,
         training_steps=1500,
         training_workers=2,
+        parallel_schedule="processes",
         speed_steps=300,
         pendulum_steps=1200,
         test_episodes=20,
@@ -187,6 +192,7 @@ PROFILES: dict[str, Profile] = {
         training_runs=1,
         training_steps=100000,
         training_workers=16,
+        parallel_schedule="processes",
         speed_steps=3000,
         pendulum_steps=20000,
         test_episodes=100,
@@ -233,6 +239,7 @@ PROFILES: dict[str, Profile] = {
         training_runs=1,
         training_steps=1600000,
         training_workers=16,
+        parallel_schedule="lockstep",
         speed_steps=10000,
         pendulum_steps=50000,
         test_episodes=100,
@@ -336,6 +343,12 @@ class Hyperparameters:
     the critic learns too little in the meantime for the actor to start better."""
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
+    schedule: str = "processes"
+    """How the parallel variants' workers run: ``"processes"``, one spawned process each as the
+    thesis' threads, interleaved as the operating system schedules them; or ``"lockstep"``, all
+    of them in one process, their environments stepped as one batch and their updates made one
+    after another in rank order (one fixed, reproducible interleaving of the listings, on CPU or
+    CUDA; :mod:`reacher.algorithms.lockstep`)."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -389,6 +402,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "ou_reset": ("zero", "random"),
     "actor_output": ("tanh", "linear"),
     "stored_action": ("clipped", "unclipped"),
+    "schedule": ("processes", "lockstep"),
 }
 """The allowed values of the hyperparameters that are a choice between named settings."""
 
@@ -417,8 +431,24 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "max_gradient_norm": "ours (A3C's gradient clipping)",
     "actor_delay_steps": "ours (keras-rl's nb_steps_warmup_actor); measured (notebook 04, ablation)",
     "exploration_scales": "ours (A3C's per-thread exploration)",
+    "schedule": "ours (the thesis ran threads; processes here, or one lockstep process)",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
+
+ADDED_HYPERPARAMETERS: tuple[str, ...] = ("schedule",)
+"""Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
+hashes every hyperparameter; these leave the hash while they hold their default, so that adding
+a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
+
+
+def key_hyperparameters(hyperparameters: Hyperparameters) -> dict[str, Any]:
+    """The hyperparameters as a run's key and config hold them: every field, less the
+    :data:`ADDED_HYPERPARAMETERS` at their default."""
+    values = dataclasses.asdict(hyperparameters)
+    for name in ADDED_HYPERPARAMETERS:
+        if values[name] == getattr(Hyperparameters, name):
+            del values[name]
+    return values
 
 
 def _replaced(config: Any, overrides: dict[str, Any], what: str) -> Any:
@@ -459,4 +489,8 @@ def get_profile(name: str, **overrides: Any) -> Profile:
     """
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; expected one of {sorted(PROFILES)}")
-    return _replaced(PROFILES[name], overrides, "profile parameter")
+    profile = _replaced(PROFILES[name], overrides, "profile parameter")
+    if profile.parallel_schedule not in CHOICES["schedule"]:
+        raise ValueError(f"profile parameter parallel_schedule={profile.parallel_schedule!r}; "
+                         f"expected one of {CHOICES['schedule']}")
+    return profile

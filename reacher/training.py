@@ -93,9 +93,9 @@ def train(algorithm: str, env_id: str = "reacher/PlanarReacher-v0", steps: int =
         raise ValueError(f"steps={steps!r}; expected a positive int")
     hyperparameters = get_hyperparameters(**overrides)
     cls = ALGORITHMS[algorithm]
-    # "auto" means CUDA where the algorithm can use it: the baseline; the workers of the other two
-    # update shared CPU memory, as the thesis' ran on CPUs
-    resolved = resolve_device("cpu" if device == "auto" and "cuda" not in cls.devices else device)
+    # "auto" means CUDA where the algorithm can use it: the baseline, and the parallel variants in
+    # the lockstep schedule; their worker processes update shared CPU memory, as the thesis' ran on CPUs
+    resolved = resolve_device("cpu" if device == "auto" and "cuda" not in cls.devices_for(hyperparameters) else device)
     agent = cls(env_id, hyperparameters, seed=seed, device=resolved, env_kwargs=env_kwargs or {})
     record = agent.learn(steps, checkpoint=Path(checkpoint) if checkpoint else None, progress=progress,
                          checkpoint_every=checkpoint_every)

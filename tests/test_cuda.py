@@ -81,3 +81,24 @@ def test_pretraining_on_cuda_equals_the_cpu(tmp_path):
         np.testing.assert_allclose(gpu.losses.to_numpy(), cpu.losses.to_numpy(), rtol=1e-3, err_msg=kind)
         for a, b in zip(cpu.model.parameters(), gpu.model.parameters()):
             torch.testing.assert_close(b.detach().cpu(), a.detach(), rtol=1e-3, atol=1e-4)
+
+
+@pytest.mark.parametrize("algorithm", ["distributed_ddpg", "async_ddpg"])
+def test_the_lockstep_schedule_keeps_its_networks_on_cuda_and_follows_the_cpu(algorithm):
+    """Four workers: every network on the GPU after a run. One worker, 300 steps: the episodes and
+    the actor (after 60 updates) as on the CPU, returns within 1e-3 and parameters within 1e-4."""
+    from reacher.algorithms import ALGORITHMS
+    from reacher.training import train
+
+    hp = get_hyperparameters(workers=4, schedule="lockstep")
+    agent = ALGORITHMS[algorithm]("reacher/PlanarReacher-v0", hp, seed=0, device="cuda")
+    agent.learn(400, progress=False)
+    networks = agent.networks
+    for module in (networks.actor, networks.critic, networks.actor_target, networks.critic_target):
+        assert all(p.is_cuda for p in module.parameters())
+    kwargs = dict(steps=300, seed=0, workers=1, max_episode_steps=50, schedule="lockstep", progress=False)
+    gpu, cpu = train(algorithm, device="cuda", **kwargs), train(algorithm, device="cpu", **kwargs)
+    assert gpu.record["length"].tolist() == cpu.record["length"].tolist()
+    np.testing.assert_allclose(gpu.record["return"], cpu.record["return"], rtol=1e-3, atol=1e-3)
+    for a, b in zip(gpu.actor.parameters(), cpu.actor.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)

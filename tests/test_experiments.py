@@ -21,7 +21,7 @@ from reacher.experiments import (
 from reacher.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 from reacher.policies import RandomPolicy
 from reacher.algorithms.diagnostics import policy_diagnostics
-from reacher.profiles import Hyperparameters, get_profile
+from reacher.profiles import ADDED_HYPERPARAMETERS, Hyperparameters, get_profile
 from reacher.training import evaluate_actor, train
 from reacher.reporting import bootstrap_interval, score_summary
 
@@ -158,8 +158,10 @@ def test_a_records_scores_are_its_actors_on_its_test_seeds(output, one_thread):
 
 def test_a_runs_key_covers_every_hyperparameter():
     base = run_specs("physical_ddpg", SMOKE)[0]
-    assert base.config["hyperparameters"] == dataclasses.asdict(Hyperparameters())
-    for change in (("gamma", 0.99), ("stored_action", "clipped"), ("actor_hidden", (64, 64))):
+    # every field, less those added since the first records while at their default (their keys stay)
+    assert base.config["hyperparameters"] == {name: value for name, value in dataclasses.asdict(Hyperparameters()).items()
+                                              if name not in ADDED_HYPERPARAMETERS}
+    for change in (("gamma", 0.99), ("stored_action", "clipped"), ("actor_hidden", (64, 64)), ("schedule", "lockstep")):
         changed = Experiment("physical_ddpg", "DDPG baseline", "ddpg", hyperparameters=(change,))
         assert run_specs(changed, SMOKE)[0].key != base.key, change
     cell = run_specs("ablation_async_ddpg_linear", SMOKE)[0].config

@@ -5,8 +5,10 @@ n-step returns of A3C bootstrapped from the target networks, accumulates the gra
 and actor with respect to its copies, applies them to the shared parameters without a lock,
 soft-updates the shared targets and synchronises its copies.
 
-Runs are seeded but not reproducible step for step: lock-free updates interleave as the
-operating system schedules the workers.
+In the process schedule runs are seeded but not reproducible step for step: lock-free updates
+interleave as the operating system schedules the workers. The lockstep schedule
+(:func:`async_ddpg_lockstep`) serialises them, rank by rank every environment step: each worker's
+copies still miss the updates the others made since its own last one, but no two updates overlap.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from reacher.algorithms.lockstep import LockstepWorkers
 from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
 from reacher.models import Actor, Critic, soft_update
 from reacher.profiles import Hyperparameters
@@ -100,8 +103,43 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
+def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hyperparameters) -> None:
+    """lst:asyncDDPGHogwild with the workers in lockstep (:mod:`reacher.algorithms.lockstep`): all
+    act at once, each with its own copy θ'_μ, then each takes its turn in rank order."""
+    def act(states: torch.Tensor) -> torch.Tensor:  # μ(s_t; θ'_μ) of each worker's own copy
+        return torch.stack([worker.copies[0](states[worker.rank]) for worker in workers.workers])
+
+    while not workers.done():                                                  # while T < T_max do
+        if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
+            workers.step(act)                                                  # a_t = μ(s_t; θ'_μ) + ε𝒩; r_{t+1}, s_{t+1}
+        for worker in workers.turns():                                         # each worker, in rank order
+            actor, critic = worker.copies                                      # θ'_μ, θ'_Q
+            worker.buffer.append((worker.state, worker.stored, worker.reward))  # store (s_t, a_t, r_{t+1})
+            step = workers.count_step(worker)                                  # t = t + 1, T = T + 1
+            end = worker.terminal or worker.truncated or step >= workers.total_steps
+            if worker.t % hp.update_every == 0 or end:
+                with torch.no_grad():                                          # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
+                    s_next = workers.observations(worker.next_state)
+                    bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
+                states, actions, rewards = workers.tensors(worker)
+                returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
+                accumulate_gradients(actor, critic, states, actions, returns, hp)  # dθ_Q, dθ_μ over the buffer
+                _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # update of θ_Q
+                if workers.actor_learns():
+                    _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
+                soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
+                soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+                actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
+                critic.load_state_dict(shared.critic.state_dict())
+                workers.count_update()
+                worker.buffer.clear()                                           # empty buffer
+
+
 class AsyncDDPG(ParallelDDPG):
-    """Asynchronous DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
+    """Asynchronous DDPG with ``hyperparameters.workers`` workers (16 by default): worker processes,
+    or one process in lockstep (``hyperparameters.schedule``)."""
 
     name = "AsyncDDPG"
     worker = staticmethod(async_ddpg_worker)
+    lockstep = staticmethod(async_ddpg_lockstep)
+    local_copies = True

@@ -44,7 +44,15 @@ class DDPG:
     :param env_kwargs: passed to ``gymnasium.make``
     """
 
-    devices = ("cpu", "cuda")
+    @classmethod
+    def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
+        """The devices a run can use: any."""
+        return ("cpu", "cuda")
+
+    @classmethod
+    def cores_for(cls, hp: Hyperparameters) -> int:
+        """The cores a run keeps busy: one."""
+        return 1
 
     def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
                  device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:

@@ -5,8 +5,9 @@ the transition is collected; every 5 steps or at a terminal state it updates cri
 its small buffer while holding a lock, soft-updates the targets, and empties the buffer: a
 distributed replay memory rather than a fully asynchronous algorithm, as the thesis puts it.
 
-Runs are seeded but not reproducible step for step: the order in which workers take the lock
-depends on the operating system's scheduling.
+In the process schedule runs are seeded but not reproducible step for step: the order in which
+workers take the lock depends on the operating system's scheduling. The lockstep schedule
+(:func:`distributed_ddpg_lockstep`) fixes that order: rank by rank, every environment step.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from reacher.algorithms.lockstep import LockstepWorkers
 from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
 from reacher.models import soft_update
 from reacher.profiles import Hyperparameters
@@ -75,11 +77,34 @@ def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperp
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
+def distributed_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hyperparameters) -> None:
+    """lst:asyncDDPG with the workers in lockstep (:mod:`reacher.algorithms.lockstep`): all act and
+    store R_t at once, then each takes its turn in rank order, which is the lock's order."""
+    actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
+    while not workers.done():                                                  # while T < T_max do
+        if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
+            round_ = workers.step(actor)                                       # a_t = μ(s_t; θ_μ) + ε𝒩; r_{t+1}, s_{t+1}
+            with torch.no_grad():                                              # R_t, every worker at once
+                s_next = workers.observations(round_.final_states)
+                bootstrap = critic_target(s_next, actor_target(s_next)).double().cpu().numpy()
+            round_.targets = round_.rewards + hp.gamma * np.where(round_.terminals, 0.0, bootstrap)
+        for worker in workers.turns():                                         # each worker, in rank order
+            worker.buffer.append((worker.state, worker.stored, worker.target))  # store (s_t, a_t, R_t)
+            if worker.t % hp.update_every == 0 or worker.terminal:
+                states, actions, returns = workers.tensors(worker)
+                locked_update(shared, states, actions, returns, hp, workers.actor_learns())  # critic, actor, targets
+                workers.count_update()
+                worker.buffer.clear()                                          # empty buffer
+            workers.count_step(worker)                                         # t = t + 1, T = T + 1
+
+
 class DistributedDDPG(ParallelDDPG):
-    """Distributed DDPG with ``hyperparameters.workers`` worker processes (16 by default)."""
+    """Distributed DDPG with ``hyperparameters.workers`` workers (16 by default): worker processes,
+    or one process in lockstep (``hyperparameters.schedule``)."""
 
     name = "DistributedDDPG"
     worker = staticmethod(distributed_ddpg_worker)
+    lockstep = staticmethod(distributed_ddpg_lockstep)
 
     def worker_args(self) -> tuple:
         import torch.multiprocessing as mp

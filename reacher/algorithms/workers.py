@@ -30,10 +30,11 @@ from reacher.profiles import Hyperparameters
 
 class SharedAdam(torch.optim.Adam):
     """Adam whose moments and step counts live in shared memory, so that all workers' updates
-    move the same optimiser state (updated without a lock by Hogwild! workers)."""
+    move the same optimiser state (updated without a lock by Hogwild! workers). Fused: one kernel
+    for all parameters, 0.5 ms a step against the loop's 2.3 ms (``bench/bench_lockstep.py``)."""
 
     def __init__(self, parameters: Any, lr: float) -> None:
-        super().__init__(parameters, lr=lr, foreach=False)
+        super().__init__(parameters, lr=lr, fused=True)
         for group in self.param_groups:
             for parameter in group["params"]:
                 state = self.state[parameter]
@@ -50,16 +51,23 @@ class SharedAdam(torch.optim.Adam):
 
 
 class SharedNetworks:
-    """θ_μ, θ_Q, θ_μ⁻, θ_Q⁻ and their optimisers, in shared memory."""
+    """θ_μ, θ_Q, θ_μ⁻, θ_Q⁻ and their optimisers, which every worker updates: in shared memory for
+    worker processes (``processes=True``), on ``device`` for the lockstep schedule's one process."""
 
-    def __init__(self, observation_space: gym.Space, action_dim: int, hp: Hyperparameters, seed: int) -> None:
+    def __init__(self, observation_space: gym.Space, action_dim: int, hp: Hyperparameters, seed: int,
+                 device: torch.device | str = "cpu", processes: bool = True) -> None:
         torch.manual_seed(seed)
-        self.actor, self.critic = actor_and_critic(observation_space, action_dim, hp)  # conv fronts for frames
+        actor, critic = actor_and_critic(observation_space, action_dim, hp)  # conv fronts for frames
+        self.actor, self.critic = actor.to(device), critic.to(device)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
-        for network in (self.actor, self.critic, self.actor_target, self.critic_target):
-            network.share_memory()
-        self.actor_optimizer = SharedAdam(self.actor.parameters(), hp.actor_learning_rate)
-        self.critic_optimizer = SharedAdam(self.critic.parameters(), hp.critic_learning_rate)
+        if processes:
+            for network in (self.actor, self.critic, self.actor_target, self.critic_target):
+                network.share_memory()
+            self.actor_optimizer = SharedAdam(self.actor.parameters(), hp.actor_learning_rate)
+            self.critic_optimizer = SharedAdam(self.critic.parameters(), hp.critic_learning_rate)
+        else:
+            self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
+            self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
 
     def state_dict(self) -> dict[str, Any]:
         names = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
@@ -70,8 +78,12 @@ class SharedNetworks:
             for name in ("actor", "critic", "actor_target", "critic_target"):
                 for parameter, saved in zip(getattr(self, name).parameters(), state[name].values()):
                     parameter.copy_(saved)
-        self.actor_optimizer.load_shared(state["actor_optimizer"])
-        self.critic_optimizer.load_shared(state["critic_optimizer"])
+        for name in ("actor_optimizer", "critic_optimizer"):
+            optimizer = getattr(self, name)
+            if isinstance(optimizer, SharedAdam):
+                optimizer.load_shared(state[name])
+            else:
+                optimizer.load_state_dict(state[name])
 
 
 def make_env(env_id: str, env_kwargs: dict, hp: Hyperparameters) -> gym.Env:
@@ -141,6 +153,9 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     records: list[list] = []
     start_step, start_updates, wall_time = 0, 0, 0.0
     if saved is not None:
+        if saved.get("schedule", "processes") != "processes":
+            raise ValueError(f"the checkpoint {checkpoint} was written by the {saved['schedule']} schedule; it cannot "
+                             f"resume a run of worker processes (delete it to start anew)")
         if saved["hyperparameters"] != hp:
             raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
         networks.load_state_dict(saved["networks"])
@@ -211,33 +226,56 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
 
 class ParallelDDPG:
     """What the distributed and the asynchronous variant share as classes: shared networks, the
-    worker function (``worker``), and :func:`run_workers`."""
+    worker function (``worker``) run by :func:`run_workers` in the process schedule, and the
+    lockstep body (``lockstep``) run by :func:`reacher.algorithms.lockstep.run_lockstep`."""
 
     name: str
     worker: Callable
-    devices = ("cpu",)
+    lockstep: Callable
+    local_copies = False
+    """Whether each worker learns from copies θ′ of the shared networks (the asynchronous variant)."""
+
+    @classmethod
+    def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
+        """The devices a run can use: worker processes update shared CPU memory; one lockstep
+        process keeps every network on any device."""
+        return ("cpu", "cuda") if hp.schedule == "lockstep" else ("cpu",)
+
+    @classmethod
+    def cores_for(cls, hp: Hyperparameters) -> int:
+        """The cores a run keeps busy: one per worker process, or the one lockstep process."""
+        return 1 if hp.schedule == "lockstep" else hp.workers
 
     def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
                  device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:
-        if torch.device(device).type != "cpu":
-            raise ValueError(f"device={device!r}: the {self.name} workers update shared CPU memory, as the thesis' did "
-                             f"(it ran reinforcement learning on CPUs only); use device='cpu'")
+        if torch.device(device).type not in self.devices_for(hyperparameters):
+            raise ValueError(f"device={device!r}: the {self.name} worker processes update shared CPU memory, as the "
+                             f"thesis' did (it ran reinforcement learning on CPUs only); use device='cpu', or "
+                             f"schedule='lockstep', whose one process runs on any device")
         self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
+        self.device = torch.device(device)
         env = make_env(env_id, self.env_kwargs, hyperparameters)
-        self.networks = SharedNetworks(env.observation_space, env.action_space.shape[0], hyperparameters, seed)
+        self.networks = SharedNetworks(env.observation_space, env.action_space.shape[0], hyperparameters, seed,
+                                       self.device, processes=hyperparameters.schedule == "processes")
 
     def worker_args(self) -> tuple:
         """Arguments of ``worker`` beyond the common ones (the distributed variant's lock)."""
         return ()
 
     def actor_cpu(self) -> nn.Module:
-        return copy.deepcopy(self.networks.actor).eval()
+        return copy.deepcopy(self.networks.actor).cpu().eval()
 
     def critic_cpu(self) -> nn.Module:
-        return copy.deepcopy(self.networks.critic).eval()
+        return copy.deepcopy(self.networks.critic).cpu().eval()
 
     def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
               checkpoint_every: float = 30.0) -> list[list]:
+        if self.hp.schedule == "lockstep":
+            from reacher.algorithms.lockstep import run_lockstep
+
+            return run_lockstep(self.name, self.lockstep, self.networks, self.env_id, self.env_kwargs, self.hp,
+                                self.seed, total_steps, checkpoint, progress, self.device, self.local_copies,
+                                checkpoint_every)
         return run_workers(self.name, self.worker, self.networks, self.env_id, self.env_kwargs, self.hp, self.seed,
                            total_steps, checkpoint, progress, extra_args=self.worker_args(),
                            checkpoint_every=checkpoint_every)

@@ -282,6 +282,24 @@ class PlanarReacherVecEnv(VectorEnv):
             observation = self._patched(observation, done)
         return observation, reward, terminated, truncated, info
 
+    def state_dict(self) -> dict[str, Any]:
+        """The arms, their step counts and every sub-environment's random generator: what a
+        checkpoint needs to go on exactly (as numpy arrays)."""
+        return {"angles": self._to_numpy(self._angles).copy(), "target": self._to_numpy(self._target).copy(),
+                "distance": self._to_numpy(self._distance).copy(), "steps": self._steps.copy(),
+                "rngs": [rng.bit_generator.state for rng in self._rngs]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if len(state["rngs"]) != self.num_envs:
+            raise ValueError(f"the state holds {len(state['rngs'])} arms; this batch has {self.num_envs}")
+        for name in ("angles", "target", "distance"):
+            value = state[name] if self.device is None else self._to_device(state[name], self._angles.dtype)
+            getattr(self, f"_{name}")[...] = value
+        self._steps[:] = state["steps"]
+        self._rngs = [seeding.np_random(0)[0] for _ in range(self.num_envs)]
+        for rng, saved in zip(self._rngs, state["rngs"]):
+            rng.bit_generator.state = saved
+
     def _patched(self, observation: Any, indices: np.ndarray) -> Any:
         """A copy of ``observation`` with the rows ``indices`` observed anew (after their reset)."""
         index = indices if self.device is None else self._to_device(indices)
