@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -140,13 +141,15 @@ def parallel_throughput(env_id: str, env_kwargs: dict, counts: list[int], second
     return pd.DataFrame(rows, columns=["mode", "N", "steps/s"])
 
 
-def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, float]:
+def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str = "reacher/PlanarReacher-v0",
+                           schedule: str = "processes") -> tuple[float, float]:
     """(steps/s over the whole call, start-up included; steps/s in steady state, from the run's
     own episode records) of the distributed or asynchronous variant with ``workers`` workers."""
     from reacher.training import train
 
     start = time.perf_counter()
-    record = train(algorithm, env_id, steps=steps, seed=0, workers=workers, progress=False).record.sort_values("wall_time")
+    record = train(algorithm, env_id, steps=steps, seed=0, workers=workers, progress=False, device="cpu",
+                   schedule=schedule).record.sort_values("wall_time")
     overall = steps / (time.perf_counter() - start)
     if len(record) < 2 * workers:  # too few episodes to time a steady state
         return overall, float("nan")
@@ -182,6 +185,32 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
         overall, steady = parallel_training_rate(algorithm, steps * workers, workers, env_id)
         rows.append((name, workers, overall, steady, steady / hp.update_every))
     return pd.DataFrame(rows, columns=["algorithm", "workers", "steps/s (whole run)", "steps/s (steady)", "updates/s"])
+
+
+def schedule_throughput(steps: int, pixel_steps: int, workers: int = 16) -> pd.DataFrame:
+    """Both schedules of both parallel variants with ``workers`` workers, in one call: steps/s over
+    a whole run of ``steps`` (``pixel_steps`` on pixels) steps from the start, process start-up
+    included, and in steady state (NaN when too few episodes end to tell), each also per core
+    occupied: worker processes keep every core of this machine busy (at most one per worker), the
+    lockstep schedule one. ``speedup per core`` is lockstep's rate per core over the processes'."""
+    cores = {"processes": min(workers, os.cpu_count() or 1), "lockstep": 1}
+    rows = []
+    for observation, env_id, n in (("physical states", "reacher/PlanarReacher-v0", steps),
+                                   ("pixels", "reacher/PixelPlanarReacher-v0", pixel_steps)):
+        for algorithm in ("distributed_ddpg", "async_ddpg"):
+            for schedule in ("processes", "lockstep"):
+                overall, steady = parallel_training_rate(algorithm, n, workers, env_id, schedule)
+                rows.append({"algorithm": algorithm, "observation": observation, "schedule": schedule,
+                             "workers": workers, "steps": n, "cores": cores[schedule], "steps/s (whole run)": overall,
+                             "steps/s (steady)": steady, "per core (whole run)": overall / cores[schedule],
+                             "per core (steady)": steady / cores[schedule]})
+    table = pd.DataFrame(rows)
+    for column in ("whole run", "steady"):
+        per_core = table.pivot_table(index=["algorithm", "observation"], columns="schedule", values=f"per core ({column})",
+                                     dropna=False)
+        ratio = (per_core["lockstep"] / per_core["processes"]).rename(f"speedup per core ({column})")
+        table = table.merge(ratio.reset_index(), on=["algorithm", "observation"])
+    return table
 
 
 def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:

@@ -755,13 +755,24 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     core of the machine it ran on (its workers filled them) in the process schedule, one in the
     lockstep schedule; any other run one core. Notebook
     03's single runs are charged at the rate of the same variant's 6.1 runs (the same code on the
-    same arm). An experiment with no such record has no estimate (NaN)."""
+    same arm), and a lockstep run of ``target`` at the rate of the same variant's lockstep runs
+    on the planar reacher where ``measured`` has only worker processes of it (on pixels, at the
+    process schedule's rate: an upper bound). An experiment with no such record has no estimate
+    (NaN)."""
     measured = get_profile(measured) if isinstance(measured, str) else measured
     target = get_profile(target) if isinstance(target, str) else target
     rows = []
     for name, declared in EXPERIMENTS.items():
         source = name.replace("training_", "physical_", 1) if declared.budget == "training" else name
-        records, specs = load_records(source, measured), run_specs(name, target)
+        specs, note = run_specs(name, target), ""
+        if specs[0].lockstep and not run_specs(source, measured)[0].lockstep:
+            # a lockstep run costs what the same variant's lockstep runs on the same arm cost
+            lockstep_source = f"physical_{declared.method}_lockstep"
+            if declared.env_id == PLANAR and lockstep_source in EXPERIMENTS:
+                source = lockstep_source
+            else:
+                note = ", process schedule: an upper bound for lockstep"
+        records = load_records(source, measured)
         steps = declared.method in (*LEARNERS, "sb3_comparison")
         unit = {"pretrain": "batch"}.get(declared.method, "step" if steps else "run")
         field = {"step": "steps", "batch": "batches"}.get(unit)
@@ -783,7 +794,7 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
             scale = target_episodes / episodes if episodes.all() else np.ones(len(records))
             other = float(np.mean(cores * (wall - training) * scale))
         rows.append({"notebook": SECTION_NOTEBOOKS.get(declared.thesis_section, "04"), "experiment": name,
-                     "measured on": f"{source} ({len(records)} runs)" if records else "not measured",
+                     "measured on": f"{source} ({len(records)} runs{note})" if records else "not measured",
                      "runs": len(specs), "unit": unit, "units per run": target_units,
                      "core-s per unit": per_unit, "core-s per run besides": other,
                      "core-hours": len(specs) * (per_unit * target_units + other) / 3600})

@@ -128,3 +128,9 @@ def actor_and_critic(observation_space: spaces.Space, action_dim: int, hp: Hyper
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """θ⁻ ← τθ + (1 − τ)θ⁻ for every parameter (one fused call)."""
     torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+
+
+@torch.no_grad()
+def copy_parameters(target: nn.Module, source: nn.Module) -> None:
+    """θ' ← θ for every parameter (one fused call; a third of ``load_state_dict``'s cost)."""
+    torch._foreach_copy_(list(target.parameters()), list(source.parameters()))

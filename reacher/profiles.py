@@ -59,6 +59,10 @@ class Profile:
     ``full`` (the thesis' budget is affordable on a few cores only so)."""
     speed_steps: int
     """Timed steps of the training throughput measurement (per worker for the parallel ones)."""
+    schedule_speed_steps: int
+    """Steps of each whole run that times the parallel variants' two schedules on physical states."""
+    schedule_speed_pixel_steps: int
+    """The same on pixels."""
     pendulum_steps: int
     """Steps of our DDPG and SB3's on Pendulum-v1 (the external check)."""
     test_episodes: int
@@ -147,6 +151,8 @@ PROFILES: dict[str, Profile] = {
         training_workers=2,
         parallel_schedule="processes",
         speed_steps=300,
+        schedule_speed_steps=400,
+        schedule_speed_pixel_steps=100,
         pendulum_steps=1200,
         test_episodes=20,
         physical_runs=2,
@@ -194,6 +200,8 @@ PROFILES: dict[str, Profile] = {
         training_workers=16,
         parallel_schedule="processes",
         speed_steps=3000,
+        schedule_speed_steps=20000,
+        schedule_speed_pixel_steps=4000,
         pendulum_steps=20000,
         test_episodes=100,
         physical_runs=5,
@@ -241,6 +249,8 @@ PROFILES: dict[str, Profile] = {
         training_workers=16,
         parallel_schedule="lockstep",
         speed_steps=10000,
+        schedule_speed_steps=50000,
+        schedule_speed_pixel_steps=16000,
         pendulum_steps=50000,
         test_episodes=100,
         physical_runs=15,

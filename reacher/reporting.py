@@ -178,3 +178,69 @@ def pixel_pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
                          **{column: errors.get(key, float("nan")) for key, column in PIXEL_ERRORS.items()}, **losses,
                          "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
     return pd.DataFrame(rows)
+
+
+def corner_of_each_run(records: list[dict], env_id: str = "reacher/PlanarReacher-v0") -> list[tuple[float, float] | None]:
+    """For each run, the corner of the action square whose constant action scored exactly what
+    its actor scored on its first test's episodes (:func:`reacher.evaluation.matching_corner`), or
+    None: the score-based detector, which works for any actor, pixels included."""
+    from reacher.evaluation import matching_corner
+
+    return [matching_corner(record["tests"][0], env_id) for record in records]
+
+
+def permutation_p_value(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
+    """Two-sided exact permutation test of the difference of two means: the share of all splits of
+    the pooled values into groups of len(a) and len(b) whose difference is at least as large."""
+    from itertools import combinations
+
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    pooled, observed = np.concatenate([a, b]), abs(a.mean() - b.mean())
+    total, extreme = 0, 0
+    for chosen in combinations(range(len(pooled)), len(a)):
+        mask = np.zeros(len(pooled), bool)
+        mask[list(chosen)] = True
+        total += 1
+        extreme += abs(pooled[mask].mean() - pooled[~mask].mean()) >= observed - 1e-12
+    return extreme / total
+
+
+def detectable_difference(a: np.ndarray | list[float], b: np.ndarray | list[float], power: float = 0.8) -> float:
+    """The smallest true difference of means that a two-sided test at the 5 % level finds with
+    ``power`` (0.8 or 0.9), given the groups' sizes and their pooled SD (normal approximation:
+    (z₀.₉₇₅ + z_power) · SD · √(1/n₁ + 1/n₂))."""
+    z = {0.8: 0.8416, 0.9: 1.2816}[power]
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    pooled = np.sqrt(((len(a) - 1) * a.var(ddof=1) + (len(b) - 1) * b.var(ddof=1)) / (len(a) + len(b) - 2))
+    return float((1.95996 + z) * pooled * np.sqrt(1 / len(a) + 1 / len(b)))
+
+
+def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFrame:
+    """The same variant's runs in two schedules side by side: ``records`` maps (variant label,
+    schedule) to its runs, two schedules per variant, the first taken as the reference. Per row:
+    n, success in % (mean, 95 % bootstrap interval), mean steps (mean, interval), the runs whose
+    actor ends at a corner; per variant (on the second schedule's row): the difference of the means
+    from the first schedule's, an exact permutation test's p, and the difference each measure
+    would need to be found with 80 % power at these n."""
+    rows, reference = [], {}
+    for (variant, schedule), runs in records.items():
+        success = np.array([100 * r["tests"][0]["success_rate"] for r in runs])
+        steps = np.array([r["tests"][0]["mean_steps"] for r in runs])
+        corners = corner_of_each_run(runs)
+        low, high = bootstrap_interval(success)
+        steps_low, steps_high = bootstrap_interval(steps)
+        row = {"variant": variant, "schedule": schedule, "n": len(runs), "success %": success.mean(),
+               "success CI95 low": low, "success CI95 high": high, "mean steps": steps.mean(),
+               "steps CI95 low": steps_low, "steps CI95 high": steps_high,
+               "runs at a corner": f"{sum(c is not None for c in corners)}/{len(runs)}"}
+        if variant in reference and len(runs) > 1 and len(reference[variant][0]) > 1:
+            ref_success, ref_steps = reference[variant]
+            row.update({"success difference": success.mean() - ref_success.mean(),
+                        "success p": permutation_p_value(success, ref_success),
+                        "success detectable": detectable_difference(success, ref_success),
+                        "steps difference": steps.mean() - ref_steps.mean(),
+                        "steps p": permutation_p_value(steps, ref_steps),
+                        "steps detectable": detectable_difference(steps, ref_steps)})
+        reference.setdefault(variant, (success, steps))
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -201,6 +201,32 @@ def test_bootstrap_interval_and_score_summary():
     assert np.isnan(table.loc["Jacobian controller", "thesis mean"]) and table.loc["Jacobian controller", "SD"] == 0.0
 
 
+def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
+    """Exact permutation p (the most extreme split of 5 against 5 is 2 of 252), the normal
+    approximation's detectable difference, and a run scored as a corner's constant action counted
+    as one, whatever its numbers say otherwise."""
+    from reacher.policies import ConstantPolicy
+    from reacher.reporting import detectable_difference, permutation_p_value, schedule_comparison
+
+    assert permutation_p_value([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(2 / 252)
+    assert permutation_p_value([1, 2, 3], [1, 2, 3]) == 1.0
+    spread = [0.0, 10.0, 20.0, 30.0, 40.0]
+    assert detectable_difference(spread, spread) == pytest.approx(2.8016 * np.std(spread, ddof=1) * np.sqrt(0.4), rel=1e-4)
+
+    def record(policy, seed: int) -> dict:
+        evaluation = evaluate_policy(policy, episodes=50, seed=seed)
+        return {"tests": [{"episodes": 50, "test_seed": seed, "success_rate": evaluation.success_rate,
+                           "mean_steps": evaluation.mean_steps}]}
+
+    corner = [record(ConstantPolicy(np.array([1.0, 1.0], dtype=np.float32)), seed) for seed in (1, 2)]
+    other = [record(ConstantPolicy(np.array([1.0, 0.37], dtype=np.float32)), seed) for seed in (1, 2)]
+    table = schedule_comparison({("v", "processes"): corner, ("v", "lockstep"): other}).set_index("schedule")
+    assert table.loc["processes", "runs at a corner"] == "2/2" and table.loc["lockstep", "runs at a corner"] == "0/2"
+    assert table.loc["lockstep", "success difference"] == pytest.approx(
+        table.loc["lockstep", "success %"] - table.loc["processes", "success %"])
+    assert np.isnan(table.loc["processes", "success p"]) and 0 < table.loc["lockstep", "success p"] <= 1
+
+
 def test_inverse_model_learns_to_reach_from_random_actions():
     data = collect_random_transitions("reacher/PlanarReacher-v0", episodes=100, seed=0)
     assert len(data) > 90_000 and np.abs(data.actions).max() <= 1.0

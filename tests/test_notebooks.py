@@ -39,10 +39,12 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
     if path.stem == "03_training_algorithms":
         check_hyperparameter_table(tables / "hyperparameters.csv")
         check_pendulum_table(tables / "pendulumCheck.csv")
+        check_schedule_throughput(tables / "scheduleThroughput.csv")
     if path.stem == "04_physical_states":
         check_physical_states_numbers(tables)
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
         check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
+        check_schedule_comparison(tables / "scheduleComparison.csv")
     if path.stem == "05_pretraining":
         check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
     if path.stem == "06_pixels":
@@ -94,6 +96,41 @@ def check_pendulum_table(csv):
     curves = pd.DataFrame(record["curves"])
     assert set(curves["implementation"]) == {"ours", "Stable-Baselines3"}
     assert curves["step"].max() <= record["config"]["steps"]
+
+
+def check_schedule_throughput(csv):
+    """Both schedules of both variants on both observations, each rate divided by its cores, and
+    the speed-up per core the ratio of the two rows' rates per core."""
+    import pandas as pd
+
+    table = pd.read_csv(csv)
+    assert len(table) == 8 and set(table["schedule"]) == {"processes", "lockstep"}
+    assert (table.loc[table["schedule"] == "lockstep", "cores"] == 1).all()
+    assert (table["steps/s (whole run)"] > 0).all()
+    assert table["per core (whole run)"].tolist() == pytest.approx((table["steps/s (whole run)"] / table["cores"]).tolist())
+    for (_, _), pair in table.groupby(["algorithm", "observation"]):
+        rate = pair.set_index("schedule")["per core (whole run)"]
+        assert pair["speedup per core (whole run)"].tolist() == pytest.approx([rate["lockstep"] / rate["processes"]] * 2)
+
+
+def check_schedule_comparison(csv):
+    """One row per variant and schedule, each with its profile's runs, read from the runner's records."""
+    import pandas as pd
+
+    from reacher.experiments import load_records
+
+    table = pd.read_csv(csv)
+    assert table[["variant", "schedule"]].values.tolist() == [
+        ["distributed DDPG", "processes"], ["distributed DDPG", "lockstep"],
+        ["asynchronous DDPG", "processes"], ["asynchronous DDPG", "lockstep"]]
+    for name, row in zip(["physical_distributed_ddpg", "physical_distributed_ddpg_lockstep", "physical_async_ddpg",
+                          "physical_async_ddpg_lockstep"], table.to_dict("records")):
+        records = load_records(name, "smoke")
+        assert row["n"] == len(records) == 2
+        assert row["success %"] == pytest.approx(100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
+        if "lockstep" in name:
+            assert all(r["config"]["hyperparameters"]["schedule"] == "lockstep" for r in records)
+            assert 0 <= row["success p"] <= 1
 
 
 def check_physical_states_numbers(tables):

@@ -21,7 +21,7 @@ import torch
 
 from reacher.algorithms.lockstep import LockstepWorkers
 from reacher.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
-from reacher.models import Actor, Critic, soft_update
+from reacher.models import Actor, Critic, copy_parameters, soft_update
 from reacher.profiles import Hyperparameters
 
 
@@ -93,8 +93,8 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                     _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
                 soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
                 soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
-                actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
-                critic.load_state_dict(shared.critic.state_dict())
+                copy_parameters(actor, shared.actor)                            # θ'_Q ← θ_Q, θ'_μ ← θ_μ
+                copy_parameters(critic, shared.critic)
                 worker.count_update()
                 buffer.clear()                                                  # empty buffer
             if end:                                                             # until t > 1000 or terminal
@@ -129,8 +129,8 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
                     _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
                 soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
                 soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
-                actor.load_state_dict(shared.actor.state_dict())                # θ'_Q ← θ_Q, θ'_μ ← θ_μ
-                critic.load_state_dict(shared.critic.state_dict())
+                copy_parameters(actor, shared.actor)                            # θ'_Q ← θ_Q, θ'_μ ← θ_μ
+                copy_parameters(critic, shared.critic)
                 workers.count_update()
                 worker.buffer.clear()                                           # empty buffer
 
