@@ -42,24 +42,33 @@ def verdict(n: int, low: float, high: float, thesis_mean: float) -> str:
     return "ours above the thesis'" if low > thesis_mean else "ours below the thesis'"
 
 
-def our_protocol(name: str, profile: Profile) -> str:
-    specs = run_specs(name, profile)
-    config = specs[0].config
-    if "steps" in config:
-        workers = f", {config['workers']} workers" if "workers" in config else ""
-        return f"{len(specs)} runs × {config['steps']:,} steps{workers}, {config['test_episodes']} test episodes"
-    if "batches" in config:
-        return (f"{len(specs)} models × {config['tests']} tests × {config['test_episodes']} episodes, "
-                f"{config['batches']:,} batches")
-    return f"{config['tests']} tests × {config['test_episodes']} episodes"
+def our_protocol(name: str, profile: Profile, device: str = "cpu") -> str:
+    """Experiment ``name``'s protocol under ``profile`` in words: runs, steps, workers and their
+    schedule, tests; an inverse model's data and batches."""
+    specs = run_specs(name, profile, device)
+    c, runs = specs[0].config, len(specs)
+    if "steps" in c:
+        workers = ""
+        if "workers" in c:
+            workers = f", {c['workers']} workers ({c['hyperparameters'].get('schedule', 'processes')})"
+        return f"{runs} runs × {c['steps']:,} steps{workers}, {c['test_episodes']} test episodes"
+    if "batches" in c:
+        return (f"{runs} model{'s' * (runs > 1)} × {c['tests']} tests × {c['test_episodes']} episodes; "
+                f"{c['data_episodes']} random episodes, {c['batches']:,} batches of {c['batch_size']}")
+    return f"{c['tests']} tests × {c['test_episodes']} episodes"
 
 
-def comparison_table(profile: Profile) -> pd.DataFrame:
+def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.DataFrame:
     """One row per thesis row: section, row, the thesis' mean and protocol, ours (n, mean, SD,
-    95 % interval, mean steps, protocol) and the verdict."""
+    95 % interval, mean steps, protocol) and the verdict. A row without records at ``profile`` is
+    read from ``fallback``'s records where given (column ``records`` names the profile read)."""
     rows = []
     for section, label, name, thesis_mean, thesis_protocol in THESIS_ROWS:
-        tests = [test for record in (load_records(name, profile) if name else []) for test in record["tests"]]
+        source = profile
+        records = load_records(name, profile) if name else []
+        if not records and name and fallback is not None:
+            source, records = fallback, load_records(name, fallback)
+        tests = [test for record in records for test in record["tests"]]
         success = pd.Series([100 * t["success_rate"] for t in tests], dtype=float)
         low, high = bootstrap_interval(success.to_numpy()) if len(success) else (float("nan"), float("nan"))
         rows.append({"section": section, "experiment": label, "thesis mean": thesis_mean, "n": len(success),
@@ -68,7 +77,8 @@ def comparison_table(profile: Profile) -> pd.DataFrame:
                      "CI95 low": low, "CI95 high": high,
                      "mean steps": pd.Series([t["mean_steps"] for t in tests], dtype=float).mean(),
                      "verdict": verdict(len(success), low, high, thesis_mean),
-                     "our protocol": our_protocol(name, profile) if name else "not declared yet",
+                     "records": source.name if records else "",
+                     "our protocol": our_protocol(name, source) if name else "not declared yet",
                      "thesis protocol": thesis_protocol})
     return pd.DataFrame(rows)
 

@@ -162,8 +162,10 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
 
     The baseline and SB3 are timed after their warm-up, when every step carries an update. The
     distributed and asynchronous variants run ``steps × workers`` steps and are timed over the
-    whole call and in steady state (NaN when too few episodes end to tell); their workers update once per ``update_every`` steps (or at
-    a terminal state), so their updates/s are at least steps/s ÷ ``update_every``.
+    whole call and in steady state (NaN when too few episodes end to tell), in worker processes
+    (:func:`schedule_throughput` sets the two schedules side by side); their workers update once
+    per ``update_every`` steps (or at a terminal state), so their updates/s are at least steps/s ÷
+    ``update_every``.
     """
     from reacher.algorithms.ddpg import DDPG
     from reacher.profiles import Hyperparameters
@@ -180,11 +182,12 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     sb3 = steps / (time.perf_counter() - start)
-    rows = [("DDPG (ours)", 1, ours, ours, ours), ("DDPG (Stable-Baselines3)", 1, sb3, sb3, sb3)]
+    rows = [("DDPG (ours)", 1, "", ours, ours, ours), ("DDPG (Stable-Baselines3)", 1, "", sb3, sb3, sb3)]
     for name, algorithm in (("distributed DDPG", "distributed_ddpg"), ("asynchronous DDPG", "async_ddpg")):
         overall, steady = parallel_training_rate(algorithm, steps * workers, workers, env_id)
-        rows.append((name, workers, overall, steady, steady / hp.update_every))
-    return pd.DataFrame(rows, columns=["algorithm", "workers", "steps/s (whole run)", "steps/s (steady)", "updates/s"])
+        rows.append((name, workers, "processes", overall, steady, steady / hp.update_every))
+    return pd.DataFrame(rows, columns=["algorithm", "workers", "schedule", "steps/s (whole run)", "steps/s (steady)",
+                                       "updates/s"])
 
 
 def schedule_throughput(steps: int, pixel_steps: int, workers: int = 16) -> pd.DataFrame:

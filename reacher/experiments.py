@@ -27,6 +27,7 @@ import concurrent.futures as futures
 import dataclasses
 import hashlib
 import json
+import math
 import multiprocessing
 import os
 import platform
@@ -536,7 +537,7 @@ BACKENDS = ("pool", "ray")
 
 def run_experiments(names: list[str | Experiment] | str, profile: str | Profile = "quick", processes: int | None = None,
                     force: bool = False, device: str = "cpu", progress: bool = True, backend: str = "pool",
-                    address: str | None = None) -> dict[str, list[dict]]:
+                    address: str | None = None, core_hours: float | None = None) -> dict[str, list[dict]]:
     """Compute the missing runs of the experiments ``names`` and return every run's record.
 
     :param processes: size of the process pool (default: one per core); with ``backend="ray"`` and
@@ -545,6 +546,10 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     :param backend: ``"pool"`` (spawned processes on this machine) or ``"ray"`` (Ray tasks, on a
         local instance or on the cluster at ``address``; see :func:`_run_on_ray`)
     :param address: a Ray cluster's address (``"HOST:PORT"`` or ``"auto"``), for ``backend="ray"``
+    :param core_hours: compute missing runs only as long as their estimated cost
+        (:func:`protocol_cost`, from the quick records) adds up to at most this; the others are
+        listed with their cost and not computed. None: the profile's ``unasked_core_hours``
+        (unlimited at smoke and quick, 0.1 at full); unlimited with ``force``.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r}; expected one of {BACKENDS}")
@@ -559,6 +564,9 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     requested = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
     specs = list({str(spec): spec for spec in [r for spec in requested for r in spec.requires] + requested}.values())
     pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
+    limit = math.inf if force else profile.unasked_core_hours if core_hours is None else core_hours
+    if pending and math.isfinite(limit):
+        pending = _affordable(pending, profile, limit)
     if force:
         for spec in pending:
             for checkpoint in spec.checkpoints(profile.name):
@@ -625,6 +633,35 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     if failures:
         raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
     return {declared.name: load_records(declared, profile, device) for declared in experiments}
+
+
+def _affordable(pending: list[RunSpec], profile: Profile, limit: float) -> list[RunSpec]:
+    """The runs of ``pending``, in order, whose estimated core-hours add up to at most ``limit``
+    (a run without an estimate, or one that needs a run left out, is left out); the others are
+    printed with their cost and how to start them."""
+    names = sorted({spec.experiment.name for spec in pending})
+    cost = protocol_cost("quick", profile, names).set_index("experiment")
+    per_run = (cost["core-hours"] / cost["runs"]).to_dict()
+    chosen: list[RunSpec] = []
+    left: list[RunSpec] = []
+    total = 0.0
+    for spec in pending:
+        estimate = per_run.get(spec.experiment.name, math.nan)
+        if math.isnan(estimate) or total + estimate > limit or any(r in left for r in spec.requires):
+            left.append(spec)
+        else:
+            chosen.append(spec)
+            total += estimate
+    if left:
+        lines = []
+        for name in dict.fromkeys(spec.experiment.name for spec in left):
+            n, hours = sum(s.experiment.name == name for s in left), per_run.get(name, math.nan)
+            lines.append(f"  {name}: {n} run{'s' * (n > 1)}, " + (f"≈ {n * hours:.1f} core-hours" if not math.isnan(hours)
+                                                                   else "cost not measured"))
+        print(f"not computed at profile {profile.name!r} (a notebook starts at most {limit:g} estimated core-hours "
+              f"by itself):\n" + "\n".join(lines) + f"\nstart them by name: python -m reacher.experiments run "
+              f"{' '.join(dict.fromkeys(s.experiment.name for s in left))} --profile {profile.name}", flush=True)
+    return chosen
 
 
 def _readiness(spec: RunSpec, waiting_for: set[str], profile: str) -> str:
@@ -747,9 +784,10 @@ SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "
 """The notebook that shows each thesis section's experiments."""
 
 
-def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "full") -> pd.DataFrame:
+def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "full",
+                  names: list[str] | None = None) -> pd.DataFrame:
     """What ``target``'s runs would cost in core-hours, from the wall times that ``measured``'s
-    records hold: core-seconds per environment step (DDPG variants), per batch (pretrainings) or
+    records hold: core-seconds per environment step (DDPG variants), per batch (pretrainings, inverse models) or
     per run (the rest), times ``target``'s steps or batches; what a run spends besides (its tests,
     a memory's generation) scales with its test episodes. A parallel variant is charged every
     core of the machine it ran on (its workers filled them) in the process schedule, one in the
@@ -763,6 +801,8 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     target = get_profile(target) if isinstance(target, str) else target
     rows = []
     for name, declared in EXPERIMENTS.items():
+        if names is not None and name not in names:
+            continue
         source = name.replace("training_", "physical_", 1) if declared.budget == "training" else name
         specs, note = run_specs(name, target), ""
         if specs[0].lockstep and not run_specs(source, measured)[0].lockstep:
@@ -774,7 +814,7 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
                 note = ", process schedule: an upper bound for lockstep"
         records = load_records(source, measured)
         steps = declared.method in (*LEARNERS, "sb3_comparison")
-        unit = {"pretrain": "batch"}.get(declared.method, "step" if steps else "run")
+        unit = {"pretrain": "batch", "inverse_model": "batch"}.get(declared.method, "step" if steps else "run")
         field = {"step": "steps", "batch": "batches"}.get(unit)
         config = specs[0].config
         target_units = config[field] if field else 1
@@ -843,7 +883,7 @@ def main(argv: list[str] | None = None) -> None:
             overrides[name] = json.loads(value)
         profile = get_profile(args.profile, **overrides)
         run_experiments(args.names, profile, args.processes, args.force, args.device, backend=args.backend,
-                        address=args.address)
+                        address=args.address, core_hours=math.inf)  # named: asked for
     except KeyboardInterrupt:
         sys.exit("interrupted: finished runs are kept, runs in progress resume from their checkpoints")
     except (ValueError, ExperimentError) as error:

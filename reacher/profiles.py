@@ -22,6 +22,13 @@ class Profile:
     seed: int
     """Base seed; run ``i`` of an experiment uses ``seed + i``."""
 
+    unasked_core_hours: float
+    """Missing runs that :func:`reacher.experiments.run_experiments` computes unasked (a notebook
+    that reads its experiments): at most this many estimated core-hours; the rest are listed with
+    their cost and left alone until asked for by name (``python -m reacher.experiments run``) or
+    with ``rerun``. Unlimited at ``smoke`` and ``quick``; at ``full`` a notebook never starts a
+    sweep of hundreds of core-hours by accident."""
+
     # Notebook 01 (thesis 5.1): reference policies and throughput.
     reference_episodes: int
     """Episodes per reference policy (random, best constant action, Jacobian controller)."""
@@ -136,6 +143,7 @@ PROFILES: dict[str, Profile] = {
     "smoke": Profile(
         name="smoke",
         seed=0,
+        unasked_core_hours=float("inf"),
         reference_episodes=20,
         constant_action_grid=5,
         constant_action_episodes=8,
@@ -185,6 +193,7 @@ PROFILES: dict[str, Profile] = {
     "quick": Profile(
         name="quick",
         seed=0,
+        unasked_core_hours=float("inf"),
         reference_episodes=500,
         constant_action_grid=21,
         constant_action_episodes=100,
@@ -234,6 +243,7 @@ PROFILES: dict[str, Profile] = {
     "full": Profile(
         name="full",
         seed=0,
+        unasked_core_hours=0.1,
         reference_episodes=1000,
         constant_action_grid=41,
         constant_action_episodes=200,

@@ -77,7 +77,8 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
                      "max": success.max(), "min": success.min(), "CI95 low": low, "CI95 high": high,
                      "mean steps": group["mean_steps"].mean(),
                      "protocol": (protocols or {}).get(label, "")})
-    table = pd.DataFrame(rows)
+    table = pd.DataFrame(rows, columns=["experiment", "n", "mean", "SD", "max", "min", "CI95 low", "CI95 high",
+                                        "mean steps", "protocol"])
     if thesis is not None:
         renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
         table = table.merge(renamed, on="experiment", how="left")

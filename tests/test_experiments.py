@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 import os
 import signal
 import subprocess
@@ -104,6 +105,26 @@ def _session(process) -> int | None:
         return os.getsid(process.pid)
     except OSError:
         return None
+
+
+def test_a_profile_with_a_cost_limit_computes_only_the_runs_within_it(output, capsys):
+    """Missing runs beyond ``unasked_core_hours`` are listed with their cost and the command that
+    starts them, and not computed; the quick records price them (copied here: one reference run
+    costs seconds, a 1.6 M-step baseline run hours); asked for by name (no limit), they run."""
+    import shutil
+
+    for name in ("reference_jacobian", "physical_ddpg"):
+        shutil.copytree(paths.ROOT / "results" / "quick" / name, output / "results" / "quick" / name,
+                        ignore=shutil.ignore_patterns("checkpoints"))
+    limited = get_profile("smoke", unasked_core_hours=0.01, physical_steps=1_600_000)
+    records = run_experiments(["reference_jacobian", "physical_ddpg", "reference_random"], limited, progress=False)
+    assert len(records["reference_jacobian"]) == 1  # priced at seconds: computed
+    assert records["physical_ddpg"] == [] and records["reference_random"] == []
+    message = capsys.readouterr().out
+    assert "physical_ddpg: 2 runs, ≈ 7.7 core-hours" in message and "reference_random: 1 run, cost not measured" in message
+    assert "python -m reacher.experiments run physical_ddpg reference_random --profile smoke" in message
+    asked = run_experiments(["reference_random"], limited, progress=False, core_hours=math.inf)
+    assert len(asked["reference_random"]) == 1
 
 
 def test_finished_runs_are_read_not_rerun_unless_forced(output):
@@ -227,7 +248,9 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     assert np.isnan(table.loc["processes", "success p"]) and 0 < table.loc["lockstep", "success p"] <= 1
 
 
-def test_inverse_model_learns_to_reach_from_random_actions():
+def test_inverse_model_learns_to_reach_from_random_actions(one_thread):
+    """On one torch thread, as the runner trains: with two threads beside a busy core the threads
+    wait on each other (with a sweep on the other core this test took 26 minutes so, 10 s on one)."""
     data = collect_random_transitions("reacher/PlanarReacher-v0", episodes=100, seed=0)
     assert len(data) > 90_000 and np.abs(data.actions).max() <= 1.0
     model = train_inverse_model(data, batches=8000, batch_size=500, seed=0, device="cpu", progress=False)

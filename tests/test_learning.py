@@ -37,6 +37,16 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   5); the 10 critic-alone runs among them cannot pass by design. Six misses in a row at 4 of 5 per
   seed: ≈ 1 in 15 000. Machine load changes how the workers interleave; the calibration ran with
   other runs beside.
+- Could a bar that every corner fails fit CI now that the lockstep schedule makes the parallel
+  variants cheap and each seed's run exact whatever the load? Not yet: at 200 000 steps with 16
+  workers (the quick records `physical_*_lockstep`, 5 seeds, each run's own 100 test episodes
+  with the corners on the same episodes), 1 of 5 distributed and 3 of 5 asynchronous runs end 50
+  mean steps or more below the best corner (the process schedule's quick runs: 1 and 1 of 5).
+  A test of one seed would pass or fail for ever by the seed's choice, and one of several seeds
+  at 2–3 minutes each would still fail in about 2 of 5 runs of CI (distributed, 4 seeds: 0.8⁴)
+  or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the thesis' 1 600 000 steps the first full-profile run, distributed seed 0,
+  tested 172 mean steps against its best corner's 725: the budget at which they reliably beat
+  the corners lies between, at 15–25 minutes a run in lockstep, beyond CI.
 
 That each update moves the networks the right way, on its schedule, with a shared optimiser, is
 checked without chance in ``test_algorithm_parts`` and ``test_parallel_ddpg``.

@@ -202,7 +202,7 @@ def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path
     assert len(table) == 14 and table.loc["DDPG baseline", "n"] == len(records["physical_ddpg"])
     scores = [100 * t["success_rate"] for r in records["physical_ddpg"] for t in r["tests"]]
     assert table.loc["DDPG baseline", "mean"] == pytest.approx(sum(scores) / len(scores))
-    assert table.loc["DDPG baseline", "verdict"] != "no runs yet"
+    assert table.loc["DDPG baseline", "verdict"] != "no runs yet" and table.loc["DDPG baseline", "records"] == "smoke"
     assert table["thesis mean"].notna().all() and table.loc["distributed DDPG", "verdict"] == "no runs yet"
     assert (table.loc[table["n"] == 0, "verdict"] == "no runs yet").all()
     raw = pd.read_csv(tmp_path / "results/smoke/tables/rawScores.csv")
