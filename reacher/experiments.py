@@ -636,21 +636,23 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
 
 
 def _affordable(pending: list[RunSpec], profile: Profile, limit: float) -> list[RunSpec]:
-    """The runs of ``pending``, in order, whose estimated core-hours add up to at most ``limit``
-    (a run without an estimate, or one that needs a run left out, is left out); the others are
+    """The runs of ``pending`` of the experiments whose missing runs' estimated core-hours, added
+    up experiment by experiment, stay within ``limit`` (an experiment is computed whole or not at
+    all; one without an estimate, or that needs a run left out, is left out); the others are
     printed with their cost and how to start them."""
-    names = sorted({spec.experiment.name for spec in pending})
+    names = list(dict.fromkeys(spec.experiment.name for spec in pending))
     cost = protocol_cost("quick", profile, names).set_index("experiment")
     per_run = (cost["core-hours"] / cost["runs"]).to_dict()
     chosen: list[RunSpec] = []
     left: list[RunSpec] = []
     total = 0.0
-    for spec in pending:
-        estimate = per_run.get(spec.experiment.name, math.nan)
-        if math.isnan(estimate) or total + estimate > limit or any(r in left for r in spec.requires):
-            left.append(spec)
+    for name in names:
+        runs = [spec for spec in pending if spec.experiment.name == name]
+        estimate = len(runs) * per_run.get(name, math.nan)
+        if math.isnan(estimate) or total + estimate > limit or any(r in left for s in runs for r in s.requires):
+            left += runs
         else:
-            chosen.append(spec)
+            chosen += runs
             total += estimate
     if left:
         lines = []

@@ -28,8 +28,9 @@ def results_dir(profile: str) -> Path:
     return path
 
 
-def figures_dir() -> Path:
-    """``figures/``, created on demand."""
-    path = output_root() / "figures"
+def figures_dir(profile: str = "quick") -> Path:
+    """``figures/`` for the quick profile (the committed figures the README shows), ``figures/<profile>/``
+    for the others (so that a smoke or full run never overwrites them), created on demand."""
+    path = output_root() / "figures" / ("" if profile == "quick" else profile)
     path.mkdir(parents=True, exist_ok=True)
     return path

@@ -19,9 +19,10 @@ FIGURE_MESSAGE = "saved figure: "
 """Prefix of the line :func:`save_figure` prints; the notebook tests read it back."""
 
 
-def save_figure(figure: Figure, label: str) -> Path:
-    """Write ``figures/<label>.png`` (and a PDF beside it), print where, and return the PNG path."""
-    png = paths.figures_dir() / f"{label}.png"
+def save_figure(figure: Figure, label: str, profile: str = "quick") -> Path:
+    """Write ``<label>.png`` (and a PDF beside it) into ``profile``'s figures folder
+    (:func:`reacher.paths.figures_dir`), print where, and return the PNG path."""
+    png = paths.figures_dir(profile) / f"{label}.png"
     figure.savefig(png, dpi=150, bbox_inches="tight")
     figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight", metadata={"CreationDate": None})  # reproducible bytes
     print(f"{FIGURE_MESSAGE}{png}")
