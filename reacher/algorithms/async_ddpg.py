@@ -61,6 +61,20 @@ def _apply_gradients(local: torch.nn.Module, shared: torch.nn.Module, optimizer:
     optimizer.step()
 
 
+def hogwild_update(actor: Actor, critic: Critic, shared: SharedNetworks, states: torch.Tensor, actions: torch.Tensor,
+                   returns: torch.Tensor, hp: Hyperparameters, actor_learns: bool) -> None:
+    """The update block of lst:asyncDDPGHogwild from a worker's copies θ'_μ, θ'_Q: gradients over
+    the buffer, the shared networks' asynchronous updates, the targets, the copies synchronised."""
+    accumulate_gradients(actor, critic, states, actions, returns, hp)          # dθ_Q, dθ_μ over the buffer
+    _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # async. update of θ_Q
+    if actor_learns:
+        _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
+    soft_update(shared.critic_target, shared.critic, hp.tau)                    # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
+    soft_update(shared.actor_target, shared.actor, hp.tau)                      # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
+    copy_parameters(actor, shared.actor)                                        # θ'_Q ← θ_Q, θ'_μ ← θ_μ
+    copy_parameters(critic, shared.critic)
+
+
 def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
                       shared: SharedNetworks, counter: Any, updates: Any, total_steps: int, records: Any,
                       wall_time: float) -> None:
@@ -87,14 +101,7 @@ def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparamet
                     bootstrap = 0.0 if terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
                 states, actions, rewards = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
-                accumulate_gradients(actor, critic, states, actions, returns, hp)  # dθ_Q, dθ_μ over the buffer
-                _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # async. update of θ_Q
-                if worker.actor_learns():
-                    _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
-                soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
-                soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
-                copy_parameters(actor, shared.actor)                            # θ'_Q ← θ_Q, θ'_μ ← θ_μ
-                copy_parameters(critic, shared.critic)
+                hogwild_update(actor, critic, shared, states, actions, returns, hp, worker.actor_learns())
                 worker.count_update()
                 buffer.clear()                                                  # empty buffer
             if end:                                                             # until t > 1000 or terminal
@@ -123,14 +130,7 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
                     bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
                 states, actions, rewards = workers.tensors(worker)
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
-                accumulate_gradients(actor, critic, states, actions, returns, hp)  # dθ_Q, dθ_μ over the buffer
-                _apply_gradients(critic, shared.critic, shared.critic_optimizer, hp.max_gradient_norm)  # update of θ_Q
-                if workers.actor_learns():
-                    _apply_gradients(actor, shared.actor, shared.actor_optimizer, hp.max_gradient_norm)  # and of θ_μ
-                soft_update(shared.critic_target, shared.critic, hp.tau)        # θ_Q⁻ ← τθ_Q + (1 − τ)θ_Q⁻
-                soft_update(shared.actor_target, shared.actor, hp.tau)          # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
-                copy_parameters(actor, shared.actor)                            # θ'_Q ← θ_Q, θ'_μ ← θ_μ
-                copy_parameters(critic, shared.critic)
+                hogwild_update(actor, critic, shared, states, actions, returns, hp, workers.actor_learns())
                 workers.count_update()
                 worker.buffer.clear()                                           # empty buffer
 
