@@ -56,7 +56,7 @@ def main(argv: list[str]) -> int:
     setup()
     command, rest = argv[0], argv[1:]
     if command == "reproduce":
-        return subprocess.run([str(PYTHON), "-m", "reacher.notebooks", *rest], cwd=ROOT).returncode
+        return subprocess.run([str(PYTHON), "-m", "reacher.reporting.notebooks", *rest], cwd=ROOT).returncode
     if command == "test":
         return subprocess.run([str(PYTHON), "-m", "pytest", *rest], cwd=ROOT).returncode
     return 0

@@ -40,13 +40,12 @@ def same_transition(got: tuple, want: tuple) -> bool:
 
 def run_client(address: tuple[str, int], env_name: str, index: int, steps: int) -> dict:
     """One client: ``steps`` steps of a RemoteEnv beside a local environment of the same seed."""
-    import gymnasium as gym
-
-    import reacher
+    from reacher.registry import make_env
+    from reacher.simulation.remote import RemoteEnv
 
     env_id, seed = ENV_IDS[env_name], 1000 + index
-    remote = reacher.RemoteEnv(*address, env_id, max_episode_steps=100)
-    local = gym.make(env_id, max_episode_steps=100)
+    remote = RemoteEnv(*address, env_id, max_episode_steps=100)
+    local = make_env(env_id, max_episode_steps=100)
     actions = np.random.default_rng(seed).uniform(-1, 1, size=(steps, 2))
     for start in range(0, steps, 100):
         actions[start:start + 50] = SPINS[env_name]
@@ -76,7 +75,7 @@ def main() -> int:
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds for all clients together")
     args = parser.parse_args()
 
-    from reacher.server import ServerProcess
+    from reacher.simulation.server import ServerProcess
 
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}; "
           f"{args.clients} clients x {args.steps} steps of {ENV_IDS[args.env]}")

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import torch
 
-from reacher.evaluation import evaluate_policy
-from reacher.policies import RandomPolicy
-from reacher.training import evaluate_actor, train
+from reacher.learning.evaluation import evaluate_policy
+from reacher.learning.policies import RandomPolicy
+from reacher.learning.training import evaluate_actor, train
 
 EPISODES, SEED = 200, 10_000
 

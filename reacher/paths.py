@@ -3,12 +3,14 @@
 JupyterLab, papermill and pytest each start a notebook in a different working directory, so every
 path the package reads or writes is built here. ``REACHER_OUTPUT`` moves the writable trees
 (``results/`` and ``figures/``) elsewhere, e.g. into a temporary folder for the smoke tests, so
-that they never overwrite the committed artefacts.
+that they never overwrite the committed artefacts. Everything written there goes through
+:func:`write_atomic`: a reader never sees half a file.
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 ROOT: Path = Path(__file__).resolve().parent.parent
@@ -34,3 +36,17 @@ def figures_dir(profile: str = "quick") -> Path:
     path = output_root() / "figures" / ("" if profile == "quick" else profile)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` (or bytes) to ``path`` through a temporary file and a rename, so a reader never sees half."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb" if isinstance(text, bytes) else "w") as file:
+            file.write(text)
+        os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide results from other users
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise

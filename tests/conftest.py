@@ -4,6 +4,13 @@ import psutil
 import pytest
 import torch
 
+from reacher.registry import register_environments
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # the tests make the package's environments by their Gymnasium ids
+    register_environments()
+
 
 def live_children() -> list[psutil.Process]:
     """Child processes of this test process, less multiprocessing's resource tracker."""

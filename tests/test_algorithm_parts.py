@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.algorithms.async_ddpg import accumulate_gradients, n_step_returns
-from reacher.algorithms.ddpg import DDPG
-from reacher.exploration import OrnsteinUhlenbeckNoise
-from reacher.models import FINAL_LAYER_INIT, Actor, Critic, soft_update
+from reacher.learning.algorithms.async_ddpg import accumulate_gradients, n_step_returns
+from reacher.learning.algorithms.ddpg import DDPG
+from reacher.learning.exploration import OrnsteinUhlenbeckNoise
+from reacher.learning.networks import FINAL_LAYER_INIT, Actor, Critic, soft_update
 from reacher.profiles import Hyperparameters, get_hyperparameters
-from reacher.replay import ReplayBuffer
+from reacher.learning.replay import ReplayBuffer
 
 
 def test_n_step_returns_are_discounted_sums_bootstrapped_at_the_end():

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.algorithms.ddpg import DDPG
+from reacher.learning.algorithms.ddpg import DDPG
 from reacher.envs.planar import PlanarReacherVecEnv
 from reacher.profiles import get_hyperparameters
 from reacher.representations import MemorySpec, RandomActionMemory, pretrain
@@ -87,8 +87,8 @@ def test_pretraining_on_cuda_equals_the_cpu(tmp_path):
 def test_the_lockstep_schedule_keeps_its_networks_on_cuda_and_follows_the_cpu(algorithm):
     """Four workers: every network on the GPU after a run. One worker, 300 steps: the episodes and
     the actor (after 60 updates) as on the CPU, returns within 1e-3 and parameters within 1e-4."""
-    from reacher.algorithms import ALGORITHMS
-    from reacher.training import train
+    from reacher.learning.algorithms import ALGORITHMS
+    from reacher.learning.training import train
 
     hp = get_hyperparameters(workers=4, schedule="lockstep")
     agent = ALGORITHMS[algorithm]("reacher/PlanarReacher-v0", hp, seed=0, device="cuda")

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import reacher  # noqa: F401  (registers the environments)
 from reacher.envs.dart import (
     FINGERTIP_COLOR, LINK_COLOR, REACH, SUCCESS_DISTANCE, TARGET_COLOR, TARGET_RADIUS, DartReacherEnv,
 )

@@ -13,18 +13,20 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from reacher import paths, thesis
-from reacher.envs.planar import STEP_ANGLE, forward_kinematics
-from reacher.evaluation import evaluate_policy
+from reacher import paths
+
+from reacher.reporting import thesis
+from reacher.envs.kinematics import STEP_ANGLE, forward_kinematics
+from reacher.learning.evaluation import evaluate_policy
 from reacher.experiments import (
     EXPERIMENTS, Experiment, ExperimentError, load_records, run_experiments, run_specs, scores_table,
 )
-from reacher.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
-from reacher.policies import RandomPolicy
-from reacher.algorithms.diagnostics import policy_diagnostics
+from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
+from reacher.learning.policies import RandomPolicy
+from reacher.learning.algorithms.diagnostics import policy_diagnostics
 from reacher.profiles import ADDED_HYPERPARAMETERS, Hyperparameters, get_profile
-from reacher.training import evaluate_actor, train
-from reacher.reporting import bootstrap_interval, score_summary
+from reacher.learning.training import evaluate_actor, train
+from reacher.reporting.tables import bootstrap_interval, score_summary
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 SMOKE = get_profile("smoke")
@@ -226,8 +228,8 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     """Exact permutation p (the most extreme split of 5 against 5 is 2 of 252), the normal
     approximation's detectable difference, and a run scored as a corner's constant action counted
     as one, whatever its numbers say otherwise."""
-    from reacher.policies import ConstantPolicy
-    from reacher.reporting import detectable_difference, permutation_p_value, schedule_comparison
+    from reacher.learning.policies import ConstantPolicy
+    from reacher.reporting.tables import detectable_difference, permutation_p_value, schedule_comparison
 
     assert permutation_p_value([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(2 / 252)
     assert permutation_p_value([1, 2, 3], [1, 2, 3]) == 1.0

@@ -18,7 +18,7 @@ import urllib.request
 import nbformat
 import pytest
 
-from reacher.notebooks import notebook_paths
+from reacher.reporting.notebooks import notebook_paths
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 NOTEBOOK = "05_pretraining"

@@ -56,9 +56,9 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.evaluation import Evaluation, best_constant_action, evaluate_policy
-from reacher.policies import ConstantPolicy, RandomPolicy
-from reacher.training import evaluate_actor, train
+from reacher.learning.evaluation import Evaluation, best_constant_action, evaluate_policy
+from reacher.learning.policies import ConstantPolicy, RandomPolicy
+from reacher.learning.training import evaluate_actor, train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 TEST_EPISODES, TEST_SEED = 200, 10_000

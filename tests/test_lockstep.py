@@ -11,10 +11,10 @@ import pytest
 import torch
 
 from reacher import paths
-from reacher.checkpoints import load_checkpoint
+from reacher.learning.checkpoints import load_checkpoint
 from reacher.experiments import EXPERIMENTS, run_specs
 from reacher.profiles import get_profile
-from reacher.training import train
+from reacher.learning.training import train
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 COLUMNS = ["episode", "success", "return", "length", "step", "worker"]  # the record less its wall time
@@ -106,7 +106,7 @@ def test_bad_schedules_and_mixed_checkpoints_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="no vector entry point"):
         train("async_ddpg", "reacher/DartReacher-v0", steps=100, workers=2, schedule="lockstep", progress=False)
     with pytest.raises(ValueError, match="device='cuda'.*schedule='lockstep'"):
-        from reacher.algorithms import AsyncDDPG
+        from reacher.learning.algorithms import AsyncDDPG
         from reacher.profiles import get_hyperparameters
 
         AsyncDDPG("reacher/PlanarReacher-v0", get_hyperparameters(workers=2), device="cuda")

@@ -8,8 +8,8 @@ import pytest
 from PIL import Image
 
 from reacher import paths
-from reacher.notebooks import notebook_paths, run_notebook
-from reacher.plots import FIGURE_MESSAGE
+from reacher.reporting.notebooks import notebook_paths, run_notebook
+from reacher.reporting.plots import FIGURE_MESSAGE
 
 NOTEBOOKS = notebook_paths()
 
@@ -139,7 +139,7 @@ def check_physical_states_numbers(tables):
 
     from reacher.experiments import EXPERIMENTS, run_specs
     from reacher.profiles import get_profile
-    from reacher.reporting import bootstrap_interval
+    from reacher.reporting.tables import bootstrap_interval
 
     smoke = get_profile("smoke")
     table = pd.read_csv(tables / "experimentsPhysicalStates.csv").set_index("experiment")
@@ -301,7 +301,7 @@ def test_reproduce_prints_no_warning(tmp_path):
     import subprocess
     import sys
 
-    done = subprocess.run([sys.executable, "-m", "reacher.notebooks", "--profile", "smoke", "--only", "07"],
+    done = subprocess.run([sys.executable, "-m", "reacher.reporting.notebooks", "--profile", "smoke", "--only", "07"],
                           env={**os.environ, "REACHER_OUTPUT": str(tmp_path)}, capture_output=True, text=True,
                           timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]

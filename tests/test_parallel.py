@@ -10,8 +10,7 @@ import numpy as np
 import psutil
 import pytest
 
-import reacher  # noqa: F401
-from reacher.parallel import AsyncEnvironment, WorkerDiedError, child_memory, step_all
+from reacher.simulation.async_environment import AsyncEnvironment, WorkerDiedError, child_memory, step_all
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.algorithms.ddpg import DDPG
-from reacher.algorithms.distributed_ddpg import locked_update
-from reacher.algorithms.workers import SharedNetworks
-from reacher.checkpoints import load_checkpoint
+from reacher.learning.algorithms.ddpg import DDPG
+from reacher.learning.algorithms.distributed_ddpg import locked_update
+from reacher.learning.algorithms.workers import SharedNetworks
+from reacher.learning.checkpoints import load_checkpoint
 from reacher.profiles import get_hyperparameters
-from reacher.training import train
+from reacher.learning.training import train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 
@@ -163,8 +163,8 @@ def test_a_linear_actor_is_clipped_where_it_acts_and_stored_unclipped_when_asked
 
 
 def test_the_diagnostics_tell_a_corner_from_a_reach_and_a_knowing_critic_from_a_blind_one():
-    from reacher.algorithms.diagnostics import actor_saturation, critic_sign_agreement, probe_states, reward_gradient
-    from reacher.models import Actor, Critic
+    from reacher.learning.algorithms.diagnostics import actor_saturation, critic_sign_agreement, probe_states, reward_gradient
+    from reacher.learning.networks import Actor, Critic
 
     torch.manual_seed(0)
     states = probe_states(500)
@@ -179,7 +179,7 @@ def test_the_diagnostics_tell_a_corner_from_a_reach_and_a_knowing_critic_from_a_
         """Q(s, a) = r(s, a) + c: knows exactly which way each joint should turn."""
 
         def forward(self, s, a):
-            from reacher.envs.planar import MAX_DISTANCE_CHANGE, STEP_ANGLE, gripper_distance
+            from reacher.envs.kinematics import MAX_DISTANCE_CHANGE, STEP_ANGLE, gripper_distance
             from reacher.envs.task import reach_reward
             angles, target = s[:, :2] * torch.pi, s[:, 2:]
             return reach_reward(gripper_distance(angles, target), gripper_distance(angles + a * STEP_ANGLE, target),

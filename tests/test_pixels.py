@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.algorithms.drq_ddpg import random_shift
+from reacher.learning.algorithms.drq_ddpg import random_shift
 from reacher.profiles import StateModelConfig
 from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain
-from reacher.training import train
+from reacher.learning.training import train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 

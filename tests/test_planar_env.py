@@ -8,11 +8,10 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
-import reacher  # noqa: F401  (registers the environments)
-from reacher.envs.planar import (
-    LINK_LENGTHS, MAX_DISTANCE_CHANGE, STEP_ANGLE, SUCCESS_DISTANCE, PlanarReacherEnv, PlanarReacherVecEnv,
-    forward_kinematics, gripper_distance,
+from reacher.envs.kinematics import (
+    LINK_LENGTHS, MAX_DISTANCE_CHANGE, STEP_ANGLE, SUCCESS_DISTANCE, forward_kinematics, gripper_distance,
 )
+from reacher.envs.planar import PlanarReacherEnv, PlanarReacherVecEnv
 
 ENV_ID = "reacher/PlanarReacher-v0"
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 import torch
 
-from reacher.envs.planar import PlanarReacherEnv, forward_kinematics, sample_starts
+from reacher.envs.kinematics import forward_kinematics, sample_starts
+
+from reacher.envs.planar import PlanarReacherEnv
 from reacher.envs.planar_rendering import (
     NOISE_GRAY, TARGET_GRAY, FastRenderer, MatplotlibRenderer, noise_pattern,
 )

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from reacher.evaluation import best_constant_action, evaluate_policy, matching_corner
-from reacher.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
+from reacher.learning.evaluation import best_constant_action, evaluate_policy, matching_corner
+from reacher.learning.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
 
 
 def test_random_policy_rarely_succeeds():

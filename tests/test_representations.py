@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 import torch
 
-import reacher  # noqa: F401  (registers the environments)
-from reacher.envs.planar import STEP_ANGLE, PlanarReacherEnv
+from reacher.envs.kinematics import STEP_ANGLE
+from reacher.envs.planar import PlanarReacherEnv
 from reacher.envs.planar_rendering import FastRenderer
-from reacher.evaluation import evaluate_policy
+from reacher.learning.evaluation import evaluate_policy
 from reacher.experiments import run_experiments, run_specs
-from reacher.policies import RandomPolicy
+from reacher.learning.policies import RandomPolicy
 from reacher.profiles import get_profile
 from reacher.representations import (
     MODEL_KINDS, MemorySpec, RandomActionMemory, architecture_table, build_state_model, heldout_errors,

@@ -13,8 +13,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import reacher
-from reacher import protocol
-from reacher.server import ServerLimits, SimulationServer
+from reacher.simulation import protocol
+from reacher.simulation.server import ServerLimits, SimulationServer
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 PLANAR = "reacher/PlanarReacher-v0"

@@ -1,4 +1,4 @@
-"""The promises of reacher/server.py's docstring, each asserted exactly over a real TCP socket on loopback.
+"""The promises of reacher/simulation/server.py's docstring, each asserted exactly over a real TCP socket on loopback.
 
 A crashing environment takes nobody else down; every documented limit admits requests up to it
 and refuses the next one; several environments share one connection; a step's every part
@@ -24,9 +24,9 @@ import psutil
 import pytest
 
 import reacher
-from reacher import protocol
-from reacher.remote import RemoteError
-from reacher.server import ServerLimits, SimulationServer
+from reacher.simulation import protocol
+from reacher.simulation.remote import RemoteError
+from reacher.simulation.server import ServerLimits, SimulationServer
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 PLANAR, DART = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0"

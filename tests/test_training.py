@@ -11,8 +11,8 @@ import psutil
 import pytest
 import torch
 
-from reacher.checkpoints import load_checkpoint
-from reacher.training import train
+from reacher.learning.checkpoints import load_checkpoint
+from reacher.learning.training import train
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: many checkpoint chances
@@ -23,7 +23,7 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
     The process runs torch on as many threads as this one: a seeded run is reproducible only for a
     given number of threads."""
     code = (f"import torch; torch.set_num_threads({torch.get_num_threads()}); "
-            f"from reacher.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
+            f"from reacher.learning.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
         deadline = time.monotonic() + 180

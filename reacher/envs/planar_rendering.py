@@ -27,7 +27,7 @@ from matplotlib.markers import MarkerStyle
 from matplotlib.patches import Circle, Polygon
 from matplotlib.path import Path
 
-from reacher.envs.planar import LINK_LENGTHS, forward_kinematics
+from reacher.envs.kinematics import LINK_LENGTHS, forward_kinematics
 from reacher.envs.task import array_module
 
 if TYPE_CHECKING:

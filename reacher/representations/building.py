@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 from torch import nn
 
-from reacher.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.profiles import StateModelConfig
 from reacher.representations.models import MODEL_KINDS, STATE_DIM, ForwardModel, InternalModel, StateAutoencoder
 from reacher.representations.pixel_models import (

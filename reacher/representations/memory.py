@@ -27,7 +27,9 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from reacher.envs.planar import IMAGE_SIZE, PlanarReacherVecEnv
+from reacher.envs.kinematics import IMAGE_SIZE
+
+from reacher.envs.planar import PlanarReacherVecEnv
 
 ENVIRONMENTS = ("planar", "dart")
 

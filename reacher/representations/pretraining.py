@@ -25,9 +25,9 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from reacher.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.device import resolve_device
-from reacher.envs.planar import REACH
+from reacher.envs.kinematics import REACH
 from reacher.profiles import StateModelConfig
 from reacher.representations.memory import RandomActionMemory
 from reacher.representations.building import build_state_model

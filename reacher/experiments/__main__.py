@@ -1,0 +1,61 @@
+"""``python -m reacher.experiments``: list the declared experiments, or compute the missing runs of some."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from reacher.experiments.catalogue import EXPERIMENTS
+from reacher.experiments.runs import run_specs
+from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
+from reacher.profiles import get_profile
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m reacher.experiments", description="the thesis' experiments: list them, or compute their missing runs")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="compute the missing runs of experiments")
+    run.add_argument("names", nargs="+", choices=sorted(EXPERIMENTS), metavar="EXPERIMENT")
+    run.add_argument("--profile", default="quick")
+    run.add_argument("--processes", type=int, default=None)
+    run.add_argument("--force", action="store_true")
+    run.add_argument("--device", default="cpu")
+    run.add_argument("--backend", default="pool", choices=BACKENDS, help="a process pool here, or Ray tasks")
+    run.add_argument("--address", default=None, help="the Ray cluster (HOST:PORT or auto) for --backend ray")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="replace one number of the profile, e.g. --set physical_runs=5")
+    listing = commands.add_parser("list", help="list the declared experiments, with their runs found and expected")
+    listing.add_argument("--profile", default="quick")
+    listing.add_argument("--device", default="cpu")
+    args = parser.parse_args(argv)
+    if args.command == "list":
+        try:
+            profile = get_profile(args.profile)
+        except ValueError as error:
+            sys.exit(f"error: {error}")
+        for name, declared in EXPERIMENTS.items():
+            specs = run_specs(declared, profile, args.device)
+            found = sum(spec.path(profile.name).exists() for spec in specs)
+            print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
+                  f"{declared.thesis_section}) {found}/{len(specs)}")
+        return
+    try:
+        overrides = {}
+        for item in args.set:
+            name, equals, value = item.partition("=")
+            if not equals:
+                raise ValueError(f"--set {item!r}; expected NAME=VALUE")
+            overrides[name] = json.loads(value)
+        profile = get_profile(args.profile, **overrides)
+        run_experiments(args.names, profile, args.processes, args.force, args.device, backend=args.backend,
+                        address=args.address, core_hours=math.inf)  # named: asked for
+    except KeyboardInterrupt:
+        sys.exit("interrupted: finished runs are kept, runs in progress resume from their checkpoints")
+    except (ValueError, ExperimentError) as error:
+        sys.exit(f"error: {error}")
+
+
+if __name__ == "__main__":
+    main()

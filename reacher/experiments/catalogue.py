@@ -1,0 +1,205 @@
+"""Every thesis experiment, declared once: what each table row trains and tests, on which
+environment, and the protocol a profile gives it."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
+from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
+
+
+PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
+ENCODED = "reacher/EncodedPlanarReacher-v0"
+LEARNERS = tuple(ALGORITHMS)
+"""The thesis' three DDPG variants, and beyond it the baseline with random-shift augmentation (6.3)."""
+
+
+BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
+           "physical": ("physical_runs", "physical_steps", "training_workers"),
+           "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
+           "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
+           "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
+           "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers")}
+"""The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One row of a thesis table: what it trains (``method``), on which environment."""
+
+    name: str
+    """Folder of its records, and its key in :data:`EXPERIMENTS`."""
+    label: str
+    """Its row in the table (the thesis' wording where it has a row)."""
+    method: str
+    """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, ``"pretrain"`` (a
+    state model of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side), or a
+    reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
+    env_id: str = PLANAR
+    thesis_section: str = "6.1"
+    hyperparameters: tuple[tuple[str, Any], ...] = ()
+    """A DDPG variant's hyperparameters that differ from :class:`reacher.profiles.Hyperparameters`."""
+    budget: str = "physical"
+    """A DDPG variant's runs, steps and workers: a key of :data:`BUDGETS`."""
+    state_model: tuple[tuple[str, Any], ...] = ()
+    """A pretraining's model: ``kind``, ``background_noise`` and ``mean_removal``."""
+    representation: str = ""
+    """A DDPG variant on ``ENCODED``: the pretraining experiment whose models it observes through.
+    Its run ``i`` uses that experiment's run ``i // hybrid_runs`` (each model serves that many RL runs)."""
+    teacher: str = ""
+    """A pretraining that learns another model's codes (thesis 6.3's pixel forward model): the
+    pretraining experiment whose run ``i`` is run ``i``'s frozen teacher."""
+
+    def protocol(self, profile: Profile) -> dict[str, Any]:
+        """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
+        if self.method in LEARNERS:
+            runs, steps, workers = (getattr(profile, field) for field in BUDGETS[self.budget])
+            test_episodes = profile.endtoend_test_episodes if self.budget == "endtoend" else profile.test_episodes
+            protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
+                        "diagnostic_steps": profile.diagnostic_steps}
+            overrides = dict(self.hyperparameters)
+            if ALGORITHMS[self.method].parallel:
+                protocol["workers"] = overrides["workers"] = workers
+                overrides.setdefault("schedule", profile.parallel_schedule)
+            # every hyperparameter, so that changed defaults never reuse a stale run (those added
+            # since the first records only where they differ from their default: the old keys stay)
+            protocol["hyperparameters"] = key_hyperparameters(get_hyperparameters(**overrides))
+            if self.representation:
+                protocol["runs"] = runs * profile.pretrain_runs
+                protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
+            return protocol
+        if self.method == "pretrain":
+            model = dict(self.state_model)
+            env = model.pop("env", "planar")
+            memory = {"episodes": profile.memory_episodes, "heldout_episodes": profile.memory_heldout_episodes,
+                      "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]}
+            if env != "planar":  # named only where it is not the planar reacher: 6.2's keys stay as they were
+                memory.update(env=env, episodes=profile.dart_memory_episodes)
+            return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches, "memory": memory,
+                    "model_config": dataclasses.asdict(StateModelConfig())}
+        if self.method == "inverse_model":
+            dart = self.env_id == DART
+            return {"runs": 1 if dart else profile.inverse_runs, "data_episodes": profile.inverse_episodes,
+                    "batches": profile.inverse_batches, "batch_size": profile.inverse_batch_size,
+                    "tests": profile.dart_inverse_tests if dart else profile.inverse_tests,
+                    "test_episodes": profile.dart_test_episodes if dart else profile.test_episodes}
+        if self.method == "sb3_comparison":
+            from reacher.learning.sb3_baseline import PENDULUM_HYPERPARAMETERS, PENDULUM_TEST_EPISODES
+
+            return {"runs": 1, "steps": profile.pendulum_steps, "test_episodes": PENDULUM_TEST_EPISODES,
+                    "hyperparameters": PENDULUM_HYPERPARAMETERS}
+        protocol = {"runs": 1, "tests": profile.inverse_tests, "test_episodes": profile.test_episodes}
+        if self.method == "constant":
+            protocol.update(grid=profile.constant_action_grid, grid_episodes=profile.constant_action_episodes)
+        return protocol
+
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
+    # tab:experimentsPhysicalStates, in the thesis' order, then the reference policies (docs/design.md §5)
+    Experiment("physical_inverse_model", "inverse model", "inverse_model"),
+    Experiment("physical_ddpg", "DDPG baseline", "ddpg"),
+    Experiment("physical_distributed_ddpg", "distributed DDPG", "distributed_ddpg"),
+    Experiment("physical_async_ddpg", "asynchronous DDPG", "async_ddpg"),
+    Experiment("physical_inverse_model_dart", "inverse model, Dart", "inverse_model", DART),
+    # the parallel variants in the lockstep schedule beside the rows above (the same protocol otherwise)
+    Experiment("physical_distributed_ddpg_lockstep", "distributed DDPG, lockstep", "distributed_ddpg",
+               thesis_section="6.1, schedules", hyperparameters=(("schedule", "lockstep"),)),
+    Experiment("physical_async_ddpg_lockstep", "asynchronous DDPG, lockstep", "async_ddpg",
+               thesis_section="6.1, schedules", hyperparameters=(("schedule", "lockstep"),)),
+    Experiment("reference_random", "uniformly random policy", "random"),
+    Experiment("reference_constant", "best constant action", "constant"),
+    Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
+    # notebook 03's learning curves: one run of each variant (thesis 5.3)
+    Experiment("training_ddpg", "DDPG baseline", "ddpg", thesis_section="5.3", budget="training"),
+    Experiment("training_distributed_ddpg", "distributed DDPG", "distributed_ddpg", thesis_section="5.3", budget="training"),
+    Experiment("training_async_ddpg", "asynchronous DDPG", "async_ddpg", thesis_section="5.3", budget="training"),
+    # the external checks (docs/design.md §5): our baseline beside Stable-Baselines3's on Pendulum-v1, and
+    # on Gymnasium's MuJoCo reacher, free software now
+    Experiment("pendulum_sb3_check", "our DDPG and Stable-Baselines3's, Pendulum-v1", "sb3_comparison", "Pendulum-v1",
+               "5.3, external check"),
+    Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
+               budget="mujoco"),
+]}
+
+STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {
+    # tab:experimentsHybrid's rows in the thesis' order:
+    # name → (experiment, background enabled, model kind, background noise, mean removal)
+    "internal_background": ("internal model", "yes", "internal", True, False),
+    "internal_clean": ("internal model", "no", "internal", False, False),
+    "autoencoder_background": ("autoencoder w. physical states", "yes", "autoencoder", True, False),
+    "autoencoder_clean": ("autoencoder w. physical states", "no", "autoencoder", False, False),
+    "autoencoder_background_mean": ("autoencoder w. physical states", "yes (mean removal)", "autoencoder", True, True),
+    "forward_background": ("forward model w. physical states", "yes", "forward", True, False),
+    "forward_clean": ("forward model w. physical states", "no", "forward", False, False),
+}
+"""Thesis 6.2's state models: each is pretrained (``pretrain_<name>``) and the DDPG baseline learns
+on its output (``hybrid_<name>``); their label is "<experiment>, background <enabled>"."""
+for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.items():
+    _label = f"{_experiment}, background {_enabled}"
+    EXPERIMENTS[f"pretrain_{_name}"] = Experiment(
+        f"pretrain_{_name}", _label, "pretrain", thesis_section="6.2, pretraining",
+        state_model=(("kind", _kind), ("background_noise", _background), ("mean_removal", _mean)))
+    EXPERIMENTS[f"hybrid_{_name}"] = Experiment(
+        f"hybrid_{_name}", _label, "ddpg", ENCODED, "6.2", budget="hybrid", representation=f"pretrain_{_name}")
+
+PIXEL_MODELS: dict[str, tuple[str, str, bool, str, str]] = {
+    # tab:rawScoresPixels' row first: name → (label, model kind, mean removal, memory's reacher, teacher)
+    "autoencoder": ("full autoencoder", "pixel_autoencoder", True, "planar", ""),
+    "autoencoder_dart": ("full autoencoder, Dart", "pixel_autoencoder", True, "dart", ""),
+    "vae": ("variational autoencoder", "vae", True, "planar", ""),
+    "inverse": ("inverse model on pixels", "pixel_inverse", False, "planar", ""),
+    "forward": ("forward model on the full autoencoder's code", "pixel_forward", False, "planar", "autoencoder"),
+}
+"""Thesis 6.3's pixel-only models (no physical state in their training): each is pretrained
+(``pretrain_pixels_<name>``) on the planar reacher's random-action memory without background
+(the one of 6.2's clean rows) or, for the Dart autoencoder, on a Dart memory of colour frames; the
+DDPG baseline learns on each planar model's code (``pixels_<name>``); the Dart autoencoder is
+pretrained for fig:fullAutoencoderPrediction only, as in the thesis."""
+for _name, (_label, _kind, _mean, _env, _teacher) in PIXEL_MODELS.items():
+    _model = (("kind", _kind), ("background_noise", False), ("mean_removal", _mean)) + ((("env", _env),) if _env != "planar" else ())
+    EXPERIMENTS[f"pretrain_pixels_{_name}"] = Experiment(
+        f"pretrain_pixels_{_name}", _label, "pretrain", thesis_section="6.3, pretraining", state_model=_model,
+        teacher=f"pretrain_pixels_{_teacher}" if _teacher else "")
+    if _env == "planar":
+        EXPERIMENTS[f"pixels_{_name}"] = Experiment(
+            f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid", representation=f"pretrain_pixels_{_name}")
+
+PIXELS = "reacher/PixelPlanarReacher-v0"
+ENDTOEND: dict[str, str] = {
+    "async_ddpg": "end-to-end asynchronous DDPG", "distributed_ddpg": "end-to-end distributed DDPG",
+    "ddpg": "end-to-end DDPG baseline", "drq_ddpg": "end-to-end DDPG baseline, random shifts (DrQ)",
+}
+"""Thesis 6.3's end-to-end rows: each variant learns on ``PIXELS`` (the planar reacher observing
+its grey frames only) with two conv layers in front of actor and critic
+(:class:`reacher.learning.networks.ConvFront`); the last row is beyond the thesis."""
+for _method, _label in ENDTOEND.items():
+    EXPERIMENTS[f"endtoend_{_method}"] = Experiment(f"endtoend_{_method}", _label, _method, PIXELS, "6.3",
+                                                    budget="endtoend")
+
+ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
+                                 "actor_delay_steps": 0}
+"""The parallel variants' settings as wave 1 landed them: the cell every other cell changes."""
+ABLATION_CELLS: dict[str, tuple[str, dict[str, Any]]] = {
+    "landed": ("as landed (tanh, clipped action stored, OU from 0)", {}),
+    "unclipped": ("unclipped action stored", {"stored_action": "unclipped"}),
+    "linear": ("linear output, unclipped action stored", {"actor_output": "linear", "stored_action": "unclipped"}),
+    "ou_random": ("OU started from N(0, σ²)", {"ou_reset": "random"}),
+    "ou_fast": ("OU with dt = 1 (decorrelated in ≈ 7 steps)", {"ou_dt": 1.0}),
+    "critic_first": ("actor waits 10 000 steps", {"actor_delay_steps": 10_000}),
+    "critic_alone": ("critic alone (the actor never moves)", {"actor_delay_steps": 10**9}),
+    "keras_rl": ("keras-rl (unclipped stored, OU from N(0, σ²))", {"stored_action": "unclipped", "ou_reset": "random"}),
+}
+"""The ablation of the corner policies: cell → (label, what it changes in :data:`ABLATION_BASE`).
+Every cell names all the ablated settings, so a change of the defaults never changes a cell."""
+ABLATION_BASELINE_CELLS = ("landed", "keras_rl", "critic_alone")
+"""The cells in which the DDPG baseline runs too, as the yardstick at the same budget."""
+
+for _variant in THESIS_ALGORITHMS:
+    for _cell, (_label, _changes) in ABLATION_CELLS.items():
+        if _variant != "ddpg" or _cell in ABLATION_BASELINE_CELLS:
+            EXPERIMENTS[f"ablation_{_variant}_{_cell}"] = Experiment(
+                f"ablation_{_variant}_{_cell}", _label, _variant, thesis_section="6.1, ablation",
+                hyperparameters=tuple({**ABLATION_BASE, **_changes}.items()), budget="ablation")

@@ -1,0 +1,189 @@
+"""Computing one run: its training or pretraining, its tests, and the record that says how it was made."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from reacher import paths
+from reacher.paths import write_atomic
+from reacher.experiments.catalogue import LEARNERS, PLANAR
+from reacher.experiments.runs import RunSpec, evaluation_seed
+from reacher.profiles import StateModelConfig
+
+PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
+"""Whose versions a record names."""
+
+def provenance(device: str) -> dict[str, Any]:
+    """Package versions, git commit, device and machine of the process that computes a run."""
+    versions = {}
+    for package in PACKAGES:
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = None
+    versions["python"] = platform.python_version()
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT, capture_output=True, text=True,
+                                timeout=10).stdout.strip() or None
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=paths.ROOT,
+                                    capture_output=True, text=True, timeout=10).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = None, None
+    return {"versions": versions, "git_commit": commit, "git_dirty": dirty, "device": device,
+            "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()}}
+
+
+def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
+    """Compute one run (training, then its tests) and return its record; nothing is written but
+    the training's checkpoint."""
+    import torch
+
+    from reacher.learning.evaluation import best_constant_action, evaluate_policy
+    from reacher.learning.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
+
+    config, seed = spec.config, spec.seed
+    method, env_id = config["method"], config["env_id"]
+    torch.set_num_threads(1)  # the pool gives each run its cores as processes, not as threads
+    started = time.time()
+    source = provenance(config["device"])  # the code as the run starts: edits made while it runs are not its
+    learning, extra, env_kwargs = None, {}, {}
+    untested = {"pretrain": _pretrain, "sb3_comparison": _compare_with_sb3}  # runs with no policy test of ours
+    if method in untested:
+        extra = untested[method](spec, profile)
+        return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
+                "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
+                "started": started, "wall_time": time.time() - started, **extra, "tests": []}
+    if "representation" in config:
+        env_kwargs, extra["representation"] = _representation(spec, profile)
+    if method in LEARNERS:
+        from reacher.learning.training import ActorPolicy
+
+        result, extra["diagnostics"] = _train_and_diagnose(spec, profile, env_kwargs)
+        learning = result.record.to_dict(orient="list")
+        extra["training_wall_time"] = result.wall_time
+        policy = ActorPolicy(result.actor)
+    elif method == "inverse_model":
+        from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
+
+        data = collect_random_transitions(env_id, config["data_episodes"], seed=seed)
+        trained = time.time()
+        model = train_inverse_model(data, config["batches"], config["batch_size"], seed=seed,
+                                    device=config["device"], progress=False)
+        extra.update(transitions=len(data), training_wall_time=time.time() - trained)
+        policy = InverseModelPolicy(model)
+    elif method == "random":
+        policy = RandomPolicy(seed)
+    elif method == "constant":
+        action, _ = best_constant_action(config["grid"], config["grid_episodes"], seed=seed)
+        extra["action"] = action.tolist()
+        policy = ConstantPolicy(action)
+    elif method == "jacobian":
+        policy = JacobianPolicy()
+    else:
+        raise ValueError(f"unknown method {method!r} in run {spec}; expected one of "
+                         f"{[*LEARNERS, 'inverse_model', 'random', 'constant', 'jacobian']}")
+    tests = []
+    for test in range(config["tests"]):
+        evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test),
+                                     **env_kwargs)
+        # each episode's steps too (in the order of its sub-environments' seeds), so that any other
+        # success threshold can be computed from the record later
+        order = np.argsort(evaluation.env_index, kind="stable")
+        tests.append({"test": test, "test_seed": evaluation_seed(seed, test), "episodes": evaluation.episodes,
+                      "success_rate": evaluation.success_rate, "mean_steps": evaluation.mean_steps,
+                      "mean_return": evaluation.mean_return,
+                      "episode_steps": [int(n) for n in np.asarray(evaluation.lengths)[order]],
+                      "episode_successes": [bool(x) for x in np.asarray(evaluation.successes)[order]]})
+    return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
+            "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
+            "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
+
+
+def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
+    """A pretraining run: the memory (built once, shared by every model of its background), the
+    model trained and written beside the record, its held-out errors and loss curve."""
+    from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain, save_state_model
+
+    config = spec.config
+    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(profile) / "memories",
+                                              progress=False)
+    model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["model_config"].items()})
+    teacher = None
+    if "teacher" in config:
+        from reacher.representations import load_state_model
+
+        (required,) = spec.requires
+        teacher = load_state_model(required.model_path(profile))
+    result = pretrain(config["kind"], memory, config["batches"], seed=spec.seed, device=config["device"],
+                      checkpoint=spec.checkpoint(profile), mean_removal=config["mean_removal"], config=model_config,
+                      progress=False, teacher=teacher)
+    save_state_model(result.model, spec.model_path(profile))
+    return {"model": spec.model_path(profile).name, "training_wall_time": result.wall_time,
+            "batches_per_second": result.batches_per_second, "memory": memory.spec.name,
+            "errors": heldout_errors(result.model, memory), "losses": result.losses.to_dict(orient="list")}
+
+
+def _compare_with_sb3(spec: RunSpec, profile: str) -> dict[str, Any]:
+    """Our DDPG and SB3's trained side by side (:func:`reacher.learning.sb3_baseline.compare_on_pendulum`):
+    both learning curves and both test returns."""
+    from reacher.learning.sb3_baseline import compare_on_pendulum
+
+    curves, tests = compare_on_pendulum(spec.config["steps"], seed=spec.seed, test_episodes=spec.config["test_episodes"])
+    return {"curves": curves.to_dict(orient="list"), "comparison": tests.to_dict(orient="list")}
+
+
+def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The environment arguments of a run on a state model, and the link to its pretraining's record."""
+    (model,) = spec.requires
+    record = json.loads(model.path(profile).read_text())
+    path = model.model_path(profile)
+    if not path.exists():
+        raise FileNotFoundError(f"{model}'s record is there but its model {path.name} is not; "
+                                f"rerun {model.experiment.name} with force=True")
+    link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record["errors"],
+            "training_wall_time": record["training_wall_time"], "batches_per_second": record["batches_per_second"],
+            "final_losses": {name: values[-1] for name, values in record["losses"].items() if name != "batch"}}
+    return {"model": str(path), "background_noise": spec.config["background_noise"], "device": spec.config["device"]}, link
+
+
+def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:
+    """Train a DDPG run on the planar reacher up to its diagnostic step, diagnose its actor and critic
+    (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
+    there and diagnose again. The early stage keeps a checkpoint of its own until the run is
+    written, so that a resumed run diagnoses the same early networks."""
+    from reacher.learning.algorithms.diagnostics import policy_diagnostics
+    from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+    from reacher.learning.training import train
+
+    config = spec.config
+    kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
+    checkpoint, early_checkpoint = spec.checkpoints(profile)
+    if config["env_id"] != PLANAR:  # the diagnostics need the planar arm's kinematics
+        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint,
+                     env_kwargs=env_kwargs, **kwargs), {}
+    early_steps = min(config["diagnostic_steps"], config["steps"])
+    early = train(config["method"], config["env_id"], steps=early_steps, checkpoint=early_checkpoint, **kwargs)
+    diagnostics = {"early": {"step": early_steps, **policy_diagnostics(early.actor, early.critic)}}
+    if not checkpoint.exists():
+        save_checkpoint(checkpoint, load_checkpoint(early_checkpoint))
+    result = train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs)
+    diagnostics["final"] = {"step": config["steps"], **policy_diagnostics(result.actor, result.critic)}
+    return result, diagnostics
+
+
+def compute_and_save(spec: RunSpec, profile: str) -> str:
+    """A pool or Ray task: compute the run, write its record atomically, drop its checkpoints."""
+    record = execute_run(spec, profile)
+    path = spec.path(profile)
+    write_atomic(path, json.dumps(record, indent=1) + "\n")
+    for checkpoint in spec.checkpoints(profile):
+        checkpoint.unlink(missing_ok=True)
+    return str(path)

@@ -1,0 +1,85 @@
+"""The Ray backend of :func:`reacher.experiments.run_experiments`: each run a Ray task, its files
+written by the driver."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from reacher import paths
+from reacher.paths import write_atomic
+from reacher.experiments.execution import compute_and_save
+from reacher.experiments.runs import RunSpec, files_of, readiness
+
+
+def ray_task(spec: RunSpec, profile: str, inputs: dict[str, bytes]) -> dict[str, bytes]:
+    """A Ray task: put the files of the runs it requires into this machine's results folder,
+    compute the run, and return the files it made (relative path → bytes) for the driver to write."""
+    root = paths.results_dir(profile)
+    for relative, data in inputs.items():
+        if not (root / relative).exists():
+            write_atomic(root / relative, data)
+    compute_and_save(spec, profile)
+    return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec, profile)}
+
+
+def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: str | None, bar: Any,
+                failures: list[str], grace: float = 10.0) -> None:
+    """The Ray backend: each pending run a Ray task asking for its cores (a parallel variant's
+    workers, at most a node's CPUs) and a GPU where its device is CUDA; a run starts when the runs
+    it requires are written. The tasks return their files and the driver writes them atomically
+    into its own results folder, so records land where the sweep was started, whichever machine
+    computed them. A task's checkpoints stay on the machine that ran it: a sweep interrupted and
+    started again resumes a run from its checkpoint where Ray places it on the same machine (or
+    where the machines share the results folder), and starts it anew otherwise. Ctrl-C cancels the
+    tasks (a training saves its checkpoint) and waits ``grace`` seconds for them."""
+    import ray
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        env = {"REACHER_OUTPUT": os.environ["REACHER_OUTPUT"]} if "REACHER_OUTPUT" in os.environ else {}
+        ray.init(address=address, num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": env} if env else None, logging_level="ERROR")
+    root = paths.results_dir(profile)
+    largest = max(node["Resources"].get("CPU", 1) for node in ray.nodes() if node["Alive"])
+    task = ray.remote(max_retries=0)(ray_task)
+    running: dict[Any, RunSpec] = {}
+    try:
+        while pending or running:
+            waiting_for = {str(s) for s in [*pending, *running.values()]}
+            for spec in list(pending):
+                state = readiness(spec, waiting_for, profile)
+                if state == "wait":
+                    continue
+                pending.remove(spec)
+                if state != "ready":
+                    failures.append(state)
+                    bar.update(1)
+                    continue
+                inputs = {str(path.relative_to(root)): path.read_bytes() for r in spec.requires for path in files_of(r, profile)}
+                gpus = 1 if str(spec.config.get("device", "cpu")).startswith("cuda") else 0
+                running[task.options(num_cpus=min(spec.cores, largest), num_gpus=gpus).remote(spec, profile, inputs)] = spec
+            if not running:
+                continue
+            done, _ = ray.wait(list(running), num_returns=1)
+            for ref in done:
+                spec = running.pop(ref)
+                try:
+                    outputs = ray.get(ref)
+                except ray.exceptions.RayTaskError as error:  # the run raised: report it, keep the others
+                    cause = error.cause if error.cause is not None else error
+                    failures.append(f"{spec}: {type(cause).__name__}: {cause}")
+                except ray.exceptions.RayError as error:  # its worker or node died
+                    failures.append(f"{spec}: its Ray task died ({type(error).__name__}); its checkpoint, if any, is kept")
+                else:
+                    for relative, data in outputs.items():  # the record last: it marks the run finished
+                        write_atomic(root / relative, data)
+                bar.update(1)
+    except BaseException:
+        for ref in running:
+            ray.cancel(ref)  # a KeyboardInterrupt inside the task: its training checkpoints
+        ray.wait(list(running), num_returns=len(running), timeout=grace)
+        raise
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,121 @@
+"""Testing a policy: success rate and mean steps to the target over a number of episodes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+
+from reacher.learning.policies import ConstantPolicy
+from reacher.registry import make_vec_env, register_environments
+
+Policy = Callable[[Any], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Per-episode outcomes of a test. ``mean_steps`` counts a failed episode as its full length."""
+
+    successes: np.ndarray
+    lengths: np.ndarray
+    env_index: np.ndarray
+    returns: np.ndarray
+
+    @property
+    def episodes(self) -> int:
+        return len(self.successes)
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.successes))
+
+    @property
+    def mean_steps(self) -> float:
+        return float(np.mean(self.lengths))
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns))
+
+
+def evaluate_policy(policy: Policy, env_id: str = "reacher/PlanarReacher-v0", episodes: int = 100, seed: int = 0,
+                    num_envs: int | None = None, **env_kwargs: Any) -> Evaluation:
+    """Run ``episodes`` episodes of ``policy`` and record success and length of each.
+
+    Environments with a batched form (the planar reacher) run every episode at once; others run
+    ``num_envs`` (default 8) copies side by side, each playing its share of the episodes, so that
+    short episodes are not over-counted. Sub-environment ``i`` is seeded ``seed + i``.
+    """
+    if not (isinstance(episodes, int) and episodes > 0):
+        raise ValueError(f"episodes={episodes!r}; expected a positive int")
+    register_environments()
+    if gym.spec(env_id).vector_entry_point is not None:
+        envs = make_vec_env(env_id, num_envs or episodes, **env_kwargs)
+    else:
+        envs = gym.make_vec(env_id, num_envs=min(num_envs or 8, episodes), vectorization_mode="sync",
+                            vector_kwargs={"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP}, **env_kwargs)
+    n = envs.num_envs
+    quota = np.array([episodes // n + (i < episodes % n) for i in range(n)])
+    finished = np.zeros(n, dtype=np.int64)
+    steps = np.zeros(n, dtype=np.int64)
+    gains = np.zeros(n, dtype=np.float64)
+    successes, lengths, env_index, returns = [], [], [], []
+    observation, _ = envs.reset(seed=seed)
+    try:
+        while (finished < quota).any():
+            observation, reward, terminated, truncated, _ = envs.step(policy(observation))
+            terminated, truncated = np.asarray(terminated), np.asarray(truncated)
+            steps += 1
+            gains += np.asarray(reward, dtype=np.float64)
+            for i in np.flatnonzero(terminated | truncated):
+                if finished[i] < quota[i]:
+                    successes.append(bool(terminated[i]))
+                    lengths.append(int(steps[i]))
+                    env_index.append(int(i))
+                    returns.append(float(gains[i]))
+                    finished[i] += 1
+                steps[i], gains[i] = 0, 0.0
+    finally:
+        envs.close()
+    return Evaluation(np.array(successes), np.array(lengths), np.array(env_index), np.array(returns))
+
+
+def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: Any) -> tuple[np.ndarray, pd.DataFrame]:
+    """Grid search over constant actions in [-1, 1]²: all ``grid``² actions × ``episodes`` at once.
+
+    Returns the best action (highest success rate, then fewest mean steps) and the whole table.
+    """
+    values = np.linspace(-1.0, 1.0, grid)
+    actions = np.array([(a, b) for a in values for b in values], dtype=np.float32)
+    per_env = np.repeat(actions, episodes, axis=0)
+    result = evaluate_policy(ConstantPolicy(per_env), episodes=len(per_env), seed=seed, **env_kwargs)
+    order = np.argsort(result.env_index)
+    table = pd.DataFrame({
+        "shoulder": per_env[:, 0], "elbow": per_env[:, 1],
+        "success": result.successes[order], "steps": result.lengths[order],
+    }).groupby(["shoulder", "elbow"], as_index=False).agg(success_rate=("success", "mean"), mean_steps=("steps", "mean"))
+    table = table.sort_values(["success_rate", "mean_steps"], ascending=[False, True], ignore_index=True)
+    return table.loc[0, ["shoulder", "elbow"]].to_numpy(dtype=np.float32), table
+
+
+CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
+"""The corners of the action square: an actor saturated into one is a constant action there."""
+
+
+def matching_corner(test: dict[str, Any], env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, float] | None:
+    """The corner of the action square whose constant action scores exactly what ``test`` (a
+    record's test: ``episodes``, ``test_seed``, ``success_rate``, ``mean_steps``) scored on the
+    same episodes, or None. A match means the tested actor acted as that corner in every episode
+    (equal success and mean steps over hundreds of episodes do not happen otherwise)."""
+    for corner in CORNERS:
+        evaluation = evaluate_policy(ConstantPolicy(corner), env_id, episodes=test["episodes"], seed=test["test_seed"])
+        if evaluation.success_rate == test["success_rate"] and np.isclose(evaluation.mean_steps, test["mean_steps"]):
+            return corner
+    return None
+
+
+__all__ = ["CORNERS", "Evaluation", "evaluate_policy", "best_constant_action", "matching_corner"]
+

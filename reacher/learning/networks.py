@@ -1,0 +1,141 @@
+"""Actor and critic of docs/design.md §3 (Lillicrap et al. 2015, whose structure the thesis reused).
+
+Actor: state → 400 → 300 → action (ReLU; tanh out, or linear: ``Hyperparameters.actor_output``). Critic: state → 400, the action joins at the
+300-unit layer, → 1. Hidden layers keep PyTorch's default initialisation, which is Lillicrap's
+U(±1/√fan_in); the final layers are drawn from U(±3·10⁻³). Sizes come from
+:class:`reacher.profiles.Hyperparameters`.
+
+From pixels (thesis 6.3, end to end) two convolutional layers replace the state input of both
+actor and critic (:class:`ConvFront`, sizes :class:`reacher.profiles.PixelNetworkConfig`);
+:func:`actor_and_critic` builds the pair an observation space asks for.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from torch import nn
+
+from reacher.profiles import CHOICES, Hyperparameters, PixelNetworkConfig
+
+FINAL_LAYER_INIT = 3e-3
+
+
+def _final_layer(inputs: int, outputs: int) -> nn.Linear:
+    layer = nn.Linear(inputs, outputs)
+    nn.init.uniform_(layer.weight, -FINAL_LAYER_INIT, FINAL_LAYER_INIT)
+    nn.init.uniform_(layer.bias, -FINAL_LAYER_INIT, FINAL_LAYER_INIT)
+    return layer
+
+
+class ConvFront(nn.Module):
+    """Frames on the 0–255 scale, (N, H, W, C) or one (H, W, C), uint8 or float → features
+    (N, features) or (features,): convolutions with ReLU and 'same' padding, then a flatten."""
+
+    def __init__(self, frame_shape: Sequence[int], config: PixelNetworkConfig = PixelNetworkConfig()) -> None:
+        super().__init__()
+        side, _, channels = frame_shape
+        layers: list[nn.Module] = []
+        for filters in config.conv_filters:
+            layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2), nn.ReLU()]
+            channels = filters
+            side = math.ceil(side / config.stride)
+        self.net = nn.Sequential(*layers, nn.Flatten())
+        self.features = channels * side * side
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        single = frames.dim() == 3
+        x = (frames.unsqueeze(0) if single else frames).permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+        features = self.net(x)
+        return features[0] if single else features
+
+
+class Actor(nn.Module):
+    """μ(s): states (N, state_dim) → actions (N, action_dim), in [-1, 1] with ``output="tanh"``;
+    with ``"linear"`` unbounded, and the environment clips them (keras-rl's Pendulum example).
+    With ``front`` (a :class:`ConvFront`) the states are frames, and ``state_dim`` is ignored."""
+
+    def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300), output: str = "tanh",
+                 front: ConvFront | None = None) -> None:
+        super().__init__()
+        if output not in CHOICES["actor_output"]:
+            raise ValueError(f"actor output={output!r}; expected one of {CHOICES['actor_output']}")
+        self.squash = output == "tanh"
+        self.front = front
+        layers: list[nn.Module] = []
+        width = front.features if front is not None else state_dim
+        for units in hidden:
+            layers += [nn.Linear(width, units), nn.ReLU()]
+            width = units
+        self.body = nn.Sequential(*layers)
+        self.output = _final_layer(width, action_dim)
+
+    def forward(self, state: torch.Tensor) -> torch.Tensor:
+        if self.front is not None:
+            state = self.front(state)
+        action = self.output(self.body(state))
+        return torch.tanh(action) if self.squash else action
+
+
+class Critic(nn.Module):
+    """Q(s, a): the action joins after the first hidden layer. ``output`` is the final layer,
+    whose weights carry the thesis' L2 penalty."""
+
+    def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300),
+                 front: ConvFront | None = None) -> None:
+        super().__init__()
+        if len(hidden) != 2:
+            raise ValueError(f"critic hidden={tuple(hidden)}; expected two sizes (state layer, joint layer)")
+        self.front = front
+        self.state_layer = nn.Linear(front.features if front is not None else state_dim, hidden[0])
+        self.joint_layer = nn.Linear(hidden[0] + action_dim, hidden[1])
+        self.output = _final_layer(hidden[1], 1)
+
+    def forward(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        if self.front is not None:
+            state = self.front(state)
+        hidden = torch.relu(self.state_layer(state))
+        hidden = torch.relu(self.joint_layer(torch.cat([hidden, action], dim=-1)))
+        return self.output(hidden).squeeze(-1)
+
+
+def is_frame_space(space: spaces.Space) -> bool:
+    """Whether observations are frames: uint8 (H, W, C)."""
+    return isinstance(space, spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3
+
+
+def actor_and_critic(observation_space: spaces.Space, action_dim: int, hp: Hyperparameters) -> tuple[Actor, Critic]:
+    """The actor and critic for ``observation_space``: on state vectors as in notebook 03, on
+    frames with a :class:`ConvFront` of their own each (thesis 6.3: the conv layers replace the
+    state input of both)."""
+    if is_frame_space(observation_space):
+        shape = observation_space.shape
+        return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, front=ConvFront(shape)),
+                Critic(0, action_dim, hp.critic_hidden, front=ConvFront(shape)))
+    if not (isinstance(observation_space, spaces.Box) and len(observation_space.shape) == 1):
+        raise ValueError(f"observation space {observation_space}: expected state vectors (a 1-d Box) or uint8 frames "
+                         f"(a Box of shape (H, W, C))")
+    state_dim = observation_space.shape[0]
+    return (Actor(state_dim, action_dim, hp.actor_hidden, hp.actor_output),
+            Critic(state_dim, action_dim, hp.critic_hidden))
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """θ⁻ ← τθ + (1 − τ)θ⁻ for every parameter (one fused call)."""
+    torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+
+
+@torch.no_grad()
+def copy_parameters(target: nn.Module, source: nn.Module) -> None:
+    """θ' ← θ for every parameter (one fused call; a third of ``load_state_dict``'s cost)."""
+    torch._foreach_copy_(list(target.parameters()), list(source.parameters()))
+
+
+def to_action_space(action: Any, low: Any, high: Any) -> Any:
+    """An action on the actor's scale [-1, 1] mapped linearly onto an environment's ``[low, high]``."""
+    return low + (action + 1.0) * 0.5 * (high - low)

@@ -1,0 +1,18 @@
+"""Every number of a protocol, one place for each: the profiles (``smoke``, ``quick``, ``full``) and
+the thesis' hyperparameters. ::
+
+    cfg = get_profile("quick", reference_episodes=100)
+    hp = get_hyperparameters(workers=4)
+
+Pickled state models name ``reacher.profiles.StateModelConfig``: it stays importable from here.
+"""
+
+from reacher.profiles.hyperparameters import (
+    ADDED_HYPERPARAMETERS, CHOICES, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
+    PixelNetworkConfig, StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
+)
+from reacher.profiles.profile import PROFILES, SCALES, Profile, get_profile
+
+__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PROFILES", "SCALES", "THESIS_HYPERPARAMETERS",
+           "Hyperparameters", "PixelNetworkConfig", "Profile", "StateModelConfig", "checked_replace",
+           "get_hyperparameters", "get_profile", "key_hyperparameters"]

@@ -1,0 +1,219 @@
+"""The thesis' hyperparameters (tab:hyperparameters) and the configurations of the networks, with
+the one checked way to replace a value of any of them."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Hyperparameters:
+    """Hyperparameters of the three DDPG variants.
+
+    The first six are the thesis' tab:hyperparameters; the baseline's others follow keras-rl's
+    DDPGAgent, which the thesis used. Network sizes were only drawn in the thesis (the figures
+    are lost), so they are Lillicrap et al.'s. Where each value comes from:
+    :data:`HYPERPARAMETER_SOURCES`. The settings the thesis leaves open (``ou_reset``,
+    ``actor_output``, ``stored_action``, ``actor_delay_steps``) were measured in notebook 04's
+    ablation (quick profile: 5 seeds per cell, 30 000 steps, 4 workers): none of them takes the
+    parallel variants out of the corner policies, so the defaults are keras-rl's.
+    """
+
+    tau: float = 0.001
+    """Update rate of the target networks."""
+    critic_learning_rate: float = 1e-4
+    actor_learning_rate: float = 1e-4
+    gamma: float = 0.97
+    """Discount factor."""
+    critic_l2: float = 0.02
+    """Weight penalty on the critic's weights into its output neuron."""
+    max_episode_steps: int = 1000
+    # the baseline (keras-rl semantics)
+    replay_size: int = 100_000
+    batch_size: int = 32
+    warmup_steps: int = 1000
+    """Steps before the first update of actor and critic."""
+    random_warmup: bool = False
+    """Act uniformly at random during the warm-up (SB3's ``learning_starts``) instead of with the
+    actor and its noise (keras-rl's, the thesis' baseline)."""
+    ou_theta: float = 0.15
+    ou_sigma: float = 0.3
+    ou_dt: float = 0.01
+    ou_reset: str = "random"
+    """Where the exploration noise starts each episode: ``"random"``, drawn from 𝒩(μ, σ²) as
+    keras-rl's ``OrnsteinUhlenbeckProcess.reset_states`` does, or ``"zero"`` (μ, as Lillicrap et
+    al. and Stable-Baselines3). The thesis does not say. Measured (ablation, distributed DDPG):
+    0.29 success / 733 mean steps with ``"random"``, 0.48 / 653 with ``"zero"``, within the
+    spread of 5 seeds (SD 0.05 / 50 and 0.24 / 100); runs end at a corner either way."""
+    # networks
+    actor_hidden: tuple[int, ...] = (400, 300)
+    critic_hidden: tuple[int, ...] = (400, 300)
+    actor_output: str = "tanh"
+    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips). The thesis
+    never says "tanh"; keras-rl's DDPG example with Lillicrap's 400-300 networks ends in tanh, its
+    Pendulum example (16-unit networks) is linear. Measured (ablation, distributed DDPG): linear
+    with the unclipped action stored 0.35 / 705, tanh 0.35 / 708; a linear actor leaves the
+    action square instead (|μ| up to hundreds), and the runs end at a corner either way."""
+    stored_action: str = "unclipped"
+    """What the memory (replay or worker buffer) keeps of μ(s) + ε𝒩: ``"unclipped"``, as keras-rl's
+    DDPGAgent stores its ``recent_action`` and clips only on the way to the environment (thesis
+    5.1.1: the environment clips), or ``"clipped"`` to [-1, 1], the action the arm performs.
+    Measured (ablation, distributed DDPG): unclipped 0.35 / 708, clipped 0.48 / 653, within the
+    spread of 5 seeds; unclipped storage delays the saturation (asynchronous, 2 000 steps: no
+    state saturated against 90–100 %) but does not prevent it."""
+    # the distributed and the asynchronous variant
+    workers: int = 16
+    update_every: int = 5
+    """Steps between updates of a worker, and the n of the asynchronous variant's n-step returns."""
+    max_gradient_norm: float = 10.0
+    """The asynchronous variant clips each worker's accumulated gradients to this norm, and skips
+    non-finite ones, before its lock-free update (as A3C did; without it, one of our quick runs
+    diverged to NaN). The listing has no such line."""
+    actor_delay_steps: int = 0
+    """Steps (the global T of the parallel variants) during which only the critic is updated and
+    the actor waits, like keras-rl's ``nb_steps_warmup_actor`` beyond ``warmup_steps``. Not in the
+    thesis' listings; measured (ablation, distributed DDPG, 10 000 steps of delay): 0.30 / 763:
+    the critic learns too little in the meantime for the actor to start better."""
+    exploration_scales: tuple[float, float] = (0.2, 1.0)
+    """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
+    schedule: str = "processes"
+    """How the parallel variants' workers run: ``"processes"``, one spawned process each as the
+    thesis' threads, interleaved as the operating system schedules them; or ``"lockstep"``, all
+    of them in one process, their environments stepped as one batch and their updates made one
+    after another in rank order (one fixed, reproducible interleaving of the listings, on CPU or
+    CUDA; :mod:`reacher.learning.algorithms.lockstep`)."""
+
+    def __post_init__(self) -> None:
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"hyperparameter {name}={getattr(self, name)!r}; expected one of {allowed}")
+
+    def exploration_scale(self, worker: int) -> float:
+        low, high = self.exploration_scales
+        return low if self.workers == 1 else low + (high - low) * worker / (self.workers - 1)
+
+
+@dataclass(frozen=True)
+class StateModelConfig:
+    """Sizes and training settings of the state models of thesis 6.2 (:mod:`reacher.representations`).
+
+    The thesis' architecture figures are lost; it names 2 convolutional layers and one fully
+    connected hidden layer for the internal model, a 30-unit code for the autoencoder and 10
+    sigmoid units for the forward model, and batches of 250. The filter counts and the hidden
+    width are ours, chosen by cost on a 2-core CPU (``bench/bench_state_models.py``): 2 × conv(16
+    filters, 5×5, stride 2) + 128 hidden units instead of the 32 filters and 200 units of our first
+    sketch keep the thesis' structure at a fraction of its cost per batch.
+    """
+
+    conv_filters: tuple[int, ...] = (16, 16)
+    kernel_size: int = 5
+    stride: int = 2
+    hidden: int = 128
+    """The internal and the forward model's fully connected hidden layer."""
+    latent: int = 30
+    """The autoencoder's code (30 units, as the thesis' full autoencoder in 6.3; docs/design.md §4)."""
+    forward_code: int = 10
+    """The forward model's sigmoid layer that depends on the frame alone (the thesis: 10)."""
+    batch_size: int = 250
+    learning_rate: float = 1e-3
+    """Adam's (the thesis names Adam without its rate; Keras' default)."""
+
+
+@dataclass(frozen=True)
+class PixelNetworkConfig:
+    """The two convolutional layers that replace the state input of actor and critic when the DDPG
+    variants learn end to end from pixels (thesis 6.3: "Two convolutional layers were added to
+    process the visual information both for the actor and the critic"; their sizes are lost). We
+    take the state models' encoder (:class:`StateModelConfig`): 16 filters of 5×5, stride 2, twice."""
+
+    conv_filters: tuple[int, ...] = (16, 16)
+    kernel_size: int = 5
+    stride: int = 2
+
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "ou_reset": ("zero", "random"),
+    "actor_output": ("tanh", "linear"),
+    "stored_action": ("clipped", "unclipped"),
+    "schedule": ("processes", "lockstep"),
+}
+"""The allowed values of the hyperparameters that are a choice between named settings."""
+
+THESIS_HYPERPARAMETERS = {
+    "tau": "update rate for target networks τ",
+    "critic_learning_rate": "learning rate critic",
+    "actor_learning_rate": "learning rate actor",
+    "gamma": "discount factor γ",
+    "critic_l2": "weight penalty l2 (for critic weights to output neuron)",
+    "max_episode_steps": "maximum number of steps per episode",
+}
+"""tab:hyperparameters: field of :class:`Hyperparameters` → the thesis' wording."""
+
+HYPERPARAMETER_SOURCES: dict[str, str] = {
+    **{name: "thesis (tab:hyperparameters)" for name in THESIS_HYPERPARAMETERS},
+    **{name: "keras-rl's DDPGAgent (the thesis' baseline)" for name in
+       ("replay_size", "batch_size", "warmup_steps", "ou_theta", "ou_sigma", "ou_dt")},
+    "random_warmup": "Stable-Baselines3's learning_starts (off: keras-rl)",
+    "actor_hidden": "Lillicrap et al. 2015 (the thesis' figure is lost)",
+    "critic_hidden": "Lillicrap et al. 2015 (the thesis' figure is lost)",
+    "ou_reset": "open in the thesis; measured (notebook 04, ablation)",
+    "actor_output": "open in the thesis; measured (notebook 04, ablation)",
+    "stored_action": "open in the thesis; measured (notebook 04, ablation)",
+    "workers": "thesis (6.1: 16 threads)",
+    "update_every": "thesis (lst:asyncDDPG, lst:asyncDDPGHogwild)",
+    "max_gradient_norm": "ours (A3C's gradient clipping)",
+    "actor_delay_steps": "ours (keras-rl's nb_steps_warmup_actor); measured (notebook 04, ablation)",
+    "exploration_scales": "ours (A3C's per-thread exploration)",
+    "schedule": "ours (the thesis ran threads; processes here, or one lockstep process)",
+}
+"""Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
+
+ADDED_HYPERPARAMETERS: tuple[str, ...] = ("schedule",)
+"""Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
+hashes every hyperparameter; these leave the hash while they hold their default, so that adding
+a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
+
+
+def key_hyperparameters(hyperparameters: Hyperparameters) -> dict[str, Any]:
+    """The hyperparameters as a run's key and config hold them: every field, less the
+    :data:`ADDED_HYPERPARAMETERS` at their default."""
+    values = dataclasses.asdict(hyperparameters)
+    for name in ADDED_HYPERPARAMETERS:
+        if values[name] == getattr(Hyperparameters, name):
+            del values[name]
+    return values
+
+
+def checked_replace(config: Any, overrides: dict[str, Any], what: str) -> Any:
+    """``config`` (a frozen dataclass) with fields replaced, each checked for name, type and sign."""
+    fields = {f.name for f in dataclasses.fields(config) if f.name != "name"}
+    changes: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        if key not in fields:
+            raise ValueError(f"unknown {what} {key!r}; expected one of {sorted(fields)}")
+        current = getattr(config, key)
+        expected = type(current)
+        if expected is tuple and isinstance(value, list):
+            value = tuple(value)
+        # bool is an int in Python; refuse it where a number is meant, and accept ints for floats.
+        ok = isinstance(value, expected) and not (isinstance(value, bool) and expected is not bool)
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            value, ok = float(value), True
+        if not ok:
+            raise ValueError(f"{what} {key}={value!r} must be of type {expected.__name__}")
+        # counts whose default is 0 (a seed, a delay) may be 0; every other number must be positive
+        if expected in (int, float) and (value < 0 or (value == 0 and current != 0)):
+            raise ValueError(f"{what} {key}={value!r} must be {'non-negative' if current == 0 else 'positive'}")
+        changes[key] = value
+    return dataclasses.replace(config, **changes)
+
+
+def get_hyperparameters(**overrides: Any) -> Hyperparameters:
+    """The thesis' hyperparameters with single values replaced (``ValueError`` names what is allowed)."""
+    return checked_replace(Hyperparameters(), overrides, "hyperparameter")
+
+

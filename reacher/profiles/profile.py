@@ -1,0 +1,213 @@
+"""The ``smoke``, ``quick`` and ``full`` profiles: every protocol number, one place for all of them.
+
+``full`` is the thesis' protocol, ``quick`` the largest run that a 2-core laptop finishes in hours
+while the effect still shows, ``smoke`` checks that everything runs in seconds. A notebook asks for
+a profile by name and may override any single number of it::
+
+    cfg = get_profile("quick", reference_episodes=100)
+"""
+
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from reacher.profiles.hyperparameters import CHOICES, checked_replace
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Every number of one protocol. Field docs say where the number comes from."""
+
+    name: str
+    seed: int
+    """Base seed; run ``i`` of an experiment uses ``seed + i``."""
+
+    unasked_core_hours: float
+    """Missing runs that :func:`reacher.experiments.run_experiments` computes unasked (a notebook
+    that reads its experiments): at most this many estimated core-hours; the rest are listed with
+    their cost and left alone until asked for by name (``python -m reacher.experiments run``) or
+    with ``rerun``. Unlimited at ``smoke`` and ``quick``; at ``full`` a notebook never starts a
+    sweep of hundreds of core-hours by accident."""
+
+    # Notebook 01 (thesis 5.1): reference policies and throughput.
+    reference_episodes: int
+    """Episodes per reference policy (random, best constant action, Jacobian controller)."""
+    constant_action_grid: int
+    """Grid points per action dimension in the search for the best constant action."""
+    constant_action_episodes: int
+    """Episodes per grid point in that search (the winner is then re-evaluated on fresh seeds)."""
+    throughput_seconds: float
+    """Wall time each throughput measurement runs for."""
+    throughput_batch: int
+    """Number of arms in the batched environment when its throughput is measured."""
+    renderer_agreement_states: int
+    """Random states on which the matplotlib and the fast renderer are compared."""
+    dart_reference_episodes: int
+    """Episodes per reference policy on the Dart reacher (one DART world, so slower)."""
+
+    # Notebook 02 (thesis 5.2): parallel and remote simulation.
+    parallel_max_workers: int
+    """Largest N of AsyncEnvironments and server clients measured (N = 1, 2, 4, ... up to it)."""
+    parallel_seconds: float
+    """Wall time of each parallel throughput measurement."""
+    fork_parent_mib: int
+    """Size of the tensor the parent holds when fork and spawn children are compared."""
+
+    # Notebook 03 (thesis 5.3): the three DDPG variants.
+    training_runs: int
+    """Runs of each variant for notebook 03's learning curves (a glimpse; notebook 04 compares)."""
+    training_steps: int
+    """Environment steps of each variant's run for its learning curve (all workers together)."""
+    training_workers: int
+    """Workers of the distributed and the asynchronous variant."""
+    parallel_schedule: str
+    """The schedule (``Hyperparameters.schedule``) of every run of the parallel variants that does
+    not name one: ``"processes"`` where the committed records were made so, ``"lockstep"`` at
+    ``full`` (the thesis' budget is affordable on a few cores only so)."""
+    speed_steps: int
+    """Timed steps of the training throughput measurement (per worker for the parallel ones)."""
+    schedule_speed_steps: int
+    """Steps of each whole run that times the parallel variants' two schedules on physical states."""
+    schedule_speed_pixel_steps: int
+    """The same on pixels."""
+    pendulum_steps: int
+    """Steps of our DDPG and SB3's on Pendulum-v1 (the external check)."""
+    test_episodes: int
+    """Test episodes of a trained actor (the thesis: 100)."""
+
+    # Notebook 04 (thesis 6.1): physical states for training and testing.
+    physical_runs: int
+    """Runs (seeds) of each DDPG variant (the thesis: 15)."""
+    physical_steps: int
+    """Environment steps of each run, all workers together (the thesis: 1 600 000)."""
+    inverse_episodes: int
+    """Random-action episodes (up to 1000 steps each) that the inverse model learns from (the thesis: 1000)."""
+    inverse_batches: int
+    """Minibatches of one inverse model's training (the thesis: 250 000)."""
+    inverse_batch_size: int
+    """Transitions per minibatch (the thesis: 1000)."""
+    inverse_runs: int
+    """Inverse models trained from scratch on the planar reacher (the thesis: 3)."""
+    inverse_tests: int
+    """Tests of ``test_episodes`` episodes per planar inverse model, and per reference policy (the thesis: 5)."""
+    dart_inverse_tests: int
+    """Tests of the one inverse model on the Dart reacher (the thesis: 3)."""
+    dart_test_episodes: int
+    """Episodes of each of those tests (the thesis: 500)."""
+    walltime_steps: int
+    """Steps of the short trainings that time the asynchronous variant by number of workers."""
+    diagnostic_steps: int
+    """Step at which every DDPG run's actor and critic are diagnosed early in training (corner
+    saturation, the critic's ∂Q/∂a against the reward's), besides at its end."""
+
+    mujoco_runs: int
+    """Runs of the DDPG baseline on Gymnasium's MuJoCo ``Reacher-v5`` (the external check, not in the thesis)."""
+    mujoco_steps: int
+    """Environment steps of each of those runs (published figures: 1 000 000)."""
+
+    # Notebook 04, the ablation of the parallel variants' corner policies (not in the thesis).
+    ablation_runs: int
+    """Runs (seeds) of each cell of the ablation."""
+    ablation_steps: int
+    """Environment steps of each ablation run, all workers together."""
+    ablation_workers: int
+    """Workers of the parallel variants in the ablation."""
+
+    # Notebook 05 (thesis 6.2): state models pretrained on random-action frames, DDPG on their output.
+    memory_episodes: int
+    """Random-action episodes of 1000 steps that the state models learn from (the thesis: 1000)."""
+    memory_heldout_episodes: int
+    """Episodes more, held out, on which the models' errors are measured (the thesis: none)."""
+    pretrain_runs: int
+    """Pretrainings of each state model (the thesis: 2)."""
+    pretrain_batches: int
+    """Minibatches of 250 of each pretraining (the thesis: 100 000)."""
+    hybrid_runs: int
+    """DDPG runs on each pretrained model's output (the thesis: 3)."""
+    hybrid_steps: int
+    """Environment steps of each of those runs (the thesis does not say; full: 6.1's 1 600 000)."""
+
+    # Notebook 06 (thesis 6.3): pixel-only models pretrained on the same planar memory (its clean
+    # version) with 6.2's runs, batches and DDPG budget, and one Dart memory.
+    dart_memory_episodes: int
+    """Random-action episodes of 1000 steps of the Dart reacher's colour frames (the thesis does not say)."""
+    endtoend_runs: int
+    """Runs of each variant learning end to end from pixels (the thesis: 1, of the asynchronous one)."""
+    endtoend_steps: int
+    """Environment steps of each (the thesis does not say; full: 6.1's 1 600 000)."""
+    endtoend_test_episodes: int
+    """Test episodes of each end-to-end actor (the thesis: 500)."""
+
+
+SCALES: tuple[str, ...] = ("smoke", "quick", "full")
+
+_VALUES: dict[str, tuple[Any, Any, Any]] = {
+    # field: (smoke, quick, full); what each means is in Profile's docstrings above
+    "seed": (0, 0, 0),
+    "unasked_core_hours": (math.inf, math.inf, 0.1),
+    "reference_episodes": (20, 500, 1000),
+    "constant_action_grid": (5, 21, 41),
+    "constant_action_episodes": (8, 100, 200),
+    "throughput_seconds": (0.2, 2.0, 5.0),
+    "throughput_batch": (256, 4096, 4096),
+    "renderer_agreement_states": (20, 300, 1000),
+    "dart_reference_episodes": (4, 200, 1000),
+    "parallel_max_workers": (2, 16, 16),
+    "parallel_seconds": (0.2, 2.0, 5.0),
+    "fork_parent_mib": (64, 1024, 2048),
+    "training_runs": (1, 1, 1),
+    "training_steps": (1500, 100_000, 1_600_000),
+    "training_workers": (2, 16, 16),
+    "parallel_schedule": ('processes', 'processes', 'lockstep'),
+    "speed_steps": (300, 3000, 10_000),
+    "schedule_speed_steps": (400, 20_000, 50_000),
+    "schedule_speed_pixel_steps": (100, 4000, 16_000),
+    "pendulum_steps": (1200, 20_000, 50_000),
+    "test_episodes": (20, 100, 100),
+    "physical_runs": (2, 5, 15),
+    "physical_steps": (1500, 200_000, 1_600_000),
+    "inverse_episodes": (20, 200, 1000),
+    "inverse_batches": (200, 50_000, 250_000),
+    "inverse_batch_size": (100, 1000, 1000),
+    "inverse_runs": (2, 3, 3),
+    "inverse_tests": (2, 5, 5),
+    "dart_inverse_tests": (2, 3, 3),
+    "dart_test_episodes": (10, 500, 500),
+    "walltime_steps": (1200, 30_000, 200_000),
+    "diagnostic_steps": (500, 2000, 2000),
+    "mujoco_runs": (1, 3, 5),
+    "mujoco_steps": (600, 100_000, 1_000_000),
+    "ablation_runs": (1, 5, 15),
+    "ablation_steps": (1000, 30_000, 200_000),
+    "ablation_workers": (2, 4, 16),
+    "memory_episodes": (2, 1000, 1000),
+    "memory_heldout_episodes": (1, 20, 20),
+    "pretrain_runs": (1, 1, 2),
+    "pretrain_batches": (20, 3000, 100_000),
+    "hybrid_runs": (2, 3, 3),
+    "hybrid_steps": (1500, 100_000, 1_600_000),
+    "dart_memory_episodes": (2, 100, 1000),
+    "endtoend_runs": (1, 1, 1),
+    "endtoend_steps": (1500, 30_000, 1_600_000),
+    "endtoend_test_episodes": (20, 500, 500),
+}
+
+PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for field, values in _VALUES.items()})
+                                for i, name in enumerate(SCALES)}
+
+
+def get_profile(name: str, **overrides: Any) -> Profile:
+    """The profile ``name`` with single numbers replaced; ``None`` overrides are ignored.
+
+    Raises ``ValueError`` naming the allowed profiles or fields, or the expected type.
+    """
+    if name not in PROFILES:
+        raise ValueError(f"unknown profile {name!r}; expected one of {sorted(PROFILES)}")
+    profile = checked_replace(PROFILES[name], overrides, "profile parameter")
+    if profile.parallel_schedule not in CHOICES["schedule"]:
+        raise ValueError(f"profile parameter parallel_schedule={profile.parallel_schedule!r}; "
+                         f"expected one of {CHOICES['schedule']}")
+    return profile

@@ -1,0 +1,232 @@
+"""Tables as files: CSV, Markdown and LaTeX under ``results/<profile>/tables/``, written atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reacher import paths
+from reacher.paths import write_atomic
+
+
+def save_table(table: pd.DataFrame, name: str, profile: str, float_format: str = "{:.4g}") -> Path:
+    """Write ``name``.csv, .md and .tex for ``profile``; returns the CSV path."""
+    folder = paths.results_dir(profile) / "tables"
+    csv = folder / f"{name}.csv"
+    write_atomic(csv, table.to_csv(index=False))
+    write_atomic(csv.with_suffix(".md"), table.to_markdown(index=False, floatfmt=".4g") + "\n")
+    write_atomic(csv.with_suffix(".tex"), table.to_latex(index=False, float_format=float_format.format))
+    print(f"saved table: {csv}")
+    return csv
+
+
+def hyperparameter_table() -> pd.DataFrame:
+    """tab:hyperparameters, generated from :class:`reacher.profiles.Hyperparameters` itself: the
+    thesis' rows first, then the settings it left to keras-rl or to us."""
+    import dataclasses
+
+    from reacher.profiles import HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters
+
+    hp = Hyperparameters()
+    rows = [(THESIS_HYPERPARAMETERS.get(f.name, f.name.replace("_", " ")), str(getattr(hp, f.name)),
+             HYPERPARAMETER_SOURCES[f.name]) for f in dataclasses.fields(hp)]
+    rows.sort(key=lambda row: row[2] != "thesis (tab:hyperparameters)")
+    return pd.DataFrame(rows, columns=["parameter", "value", "source"])
+
+
+def bootstrap_interval(values: np.ndarray | list[float], confidence: float = 0.95, resamples: int = 10_000,
+                       seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean of ``values`` (both ends equal the value for n = 1)."""
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    means = np.random.default_rng(seed).choice(values, size=(resamples, len(values))).mean(axis=1)
+    low, high = np.quantile(means, [(1 - confidence) / 2, (1 + confidence) / 2])
+    return float(low), float(high)
+
+
+def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
+                  protocols: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per experiment from its test scores (columns ``label``, ``success_rate``,
+    ``mean_steps``, one row per test): n, mean, SD (n − 1), max, min and the 95 % bootstrap
+    interval of the mean success in %, the mean steps to the target, our protocol, then the
+    thesis' numbers for the same row (matched on ``experiment`` = label) and its protocol."""
+    rows = []
+    for label, group in scores.groupby("label", sort=False):
+        success = 100.0 * group["success_rate"].to_numpy()
+        low, high = bootstrap_interval(success)
+        rows.append({"experiment": label, "n": len(success), "mean": success.mean(),
+                     "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
+                     "max": success.max(), "min": success.min(), "CI95 low": low, "CI95 high": high,
+                     "mean steps": group["mean_steps"].mean(),
+                     "protocol": (protocols or {}).get(label, "")})
+    table = pd.DataFrame(rows, columns=["experiment", "n", "mean", "SD", "max", "min", "CI95 low", "CI95 high",
+                                        "mean steps", "protocol"])
+    if thesis is not None:
+        renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
+        table = table.merge(renamed, on="experiment", how="left")
+        text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
+        table[text] = table[text].fillna("")
+    return table
+
+
+def diagnosed_runs(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per DDPG run with its test score and the diagnostics of its actor and critic early
+    in training and at its end (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`)."""
+    rows = []
+    for name, runs in records.items():
+        for record in runs:
+            early, final = record["diagnostics"]["early"], record["diagnostics"]["final"]
+            test = record["tests"][0]
+            rows.append({"experiment": name, "variant": record["config"]["method"], "cell": record["label"],
+                         "seed": record["seed"], "success_rate": test["success_rate"], "mean_steps": test["mean_steps"],
+                         "early step": early["step"], "early agreement": early["sign_agreement"],
+                         "early at corner": early["at_corner"], "agreement": final["sign_agreement"],
+                         "at corner": final["at_corner"], "corner share": final["corner_share"],
+                         "mean |pre-activation|": final["mean_abs_preactivation"]})
+    return pd.DataFrame(rows)
+
+
+def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per variant and cell of :func:`diagnosed_runs`: n, success in % (mean, SD), mean steps
+    (mean, SD), how many runs end at a corner of the action square, and the critic's sign
+    agreement with ∂r/∂a early and at the end (means)."""
+    grouped = runs.groupby(["variant", "cell"], sort=False)
+    return pd.DataFrame({
+        "n": grouped.size(),
+        "success %": 100 * grouped["success_rate"].mean(), "success SD": 100 * grouped["success_rate"].std(ddof=1),
+        "mean steps": grouped["mean_steps"].mean(), "steps SD": grouped["mean_steps"].std(ddof=1),
+        "at a corner early": grouped["early at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "at a corner at the end": grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "agreement early": grouped["early agreement"].mean(), "agreement at the end": grouped["agreement"].mean(),
+    }).reset_index()
+
+
+def hybrid_summary(scores: pd.DataFrame, thesis_table: pd.DataFrame) -> pd.DataFrame:
+    """tab:experimentsHybrid: :func:`score_summary` of the runs on the state models (labels
+    "<experiment>, background <enabled>") beside the thesis' max and the mean, SD and min
+    computed from its raw scores (:func:`reacher.reporting.thesis.hybrid_thesis_table`)."""
+    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
+    return score_summary(scores, thesis[["experiment", "max", "mean", "SD", "min"]])
+
+
+def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per experiment: our raw scores (success in %, in run order), and the thesis' beside
+    them where ``thesis_table`` has the row (columns ``experiment``, ``background``, ``raw``)."""
+    ours = scores.groupby("label", sort=False)["success_rate"].apply(
+        lambda s: ", ".join(f"{100 * v:.0f}" for v in s)).rename("ours").reset_index().rename(columns={"label": "experiment"})
+    if thesis_table is None:
+        return ours
+    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
+    return ours.merge(thesis[["experiment", "raw"]].rename(columns={"raw": "thesis"}), on="experiment", how="left")
+
+
+def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per pretraining run: its model, held-out errors (angles in degrees on the circle,
+    the target as a share of the arm's reach, the autoencoder's reconstruction MSE), last losses,
+    batches per second and training time."""
+    rows = []
+    for name, runs in records.items():
+        for record in runs:
+            errors = record["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
+            rows.append({"model": record["label"], "run": record["run"], "kind": record["config"]["kind"],
+                         "batches": record["config"]["batches"], "shoulder error °": errors["shoulder_error_deg"],
+                         "elbow error °": errors["elbow_error_deg"], "target error (reach)": errors["target_error_reach"],
+                         "reconstruction MSE": errors.get("reconstruction_mse", float("nan")), **losses,
+                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+    return pd.DataFrame(rows)
+
+
+PIXEL_ERRORS: dict[str, str] = {
+    "reconstruction_mse": "reconstruction MSE", "mean_frame_mse": "mean frame's MSE", "kl": "KL per frame",
+    "active_units": "active code units", "action_mse": "action MSE", "no_action_mse": "no action's MSE",
+    "next_code_mse": "next code MSE", "unchanged_code_mse": "unchanged code's MSE",
+    "probe_shoulder_error_deg": "probe: shoulder error °", "probe_elbow_error_deg": "probe: elbow error °",
+    "probe_target_error_reach": "probe: target error (reach)",
+}
+"""The held-out errors of a pixel-only model (:func:`reacher.representations.pretraining.pixel_heldout_errors`)
+as table columns, each error beside its learnt-nothing yardstick."""
+
+
+def pixel_pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+    """One row per pretraining run of a pixel-only model: its held-out errors (:data:`PIXEL_ERRORS`;
+    empty where the model has no such error), last losses, batches per second and training time."""
+    rows = []
+    for runs in records.values():
+        for record in runs:
+            errors = record["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
+            rows.append({"model": record["label"], "run": record["run"], "memory": record["memory"],
+                         "batches": record["config"]["batches"],
+                         **{column: errors.get(key, float("nan")) for key, column in PIXEL_ERRORS.items()}, **losses,
+                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+    return pd.DataFrame(rows)
+
+
+def corner_of_each_run(records: list[dict], env_id: str = "reacher/PlanarReacher-v0") -> list[tuple[float, float] | None]:
+    """For each run, the corner of the action square whose constant action scored exactly what
+    its actor scored on its first test's episodes (:func:`reacher.learning.evaluation.matching_corner`), or
+    None: the score-based detector, which works for any actor, pixels included."""
+    from reacher.learning.evaluation import matching_corner
+
+    return [matching_corner(record["tests"][0], env_id) for record in records]
+
+
+def permutation_p_value(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
+    """Two-sided exact permutation test of the difference of two means: the share of all splits of
+    the pooled values into groups of len(a) and len(b) whose difference is at least as large."""
+    from itertools import combinations
+
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    pooled, observed = np.concatenate([a, b]), abs(a.mean() - b.mean())
+    total, extreme = 0, 0
+    for chosen in combinations(range(len(pooled)), len(a)):
+        mask = np.zeros(len(pooled), bool)
+        mask[list(chosen)] = True
+        total += 1
+        extreme += abs(pooled[mask].mean() - pooled[~mask].mean()) >= observed - 1e-12
+    return extreme / total
+
+
+def detectable_difference(a: np.ndarray | list[float], b: np.ndarray | list[float], power: float = 0.8) -> float:
+    """The smallest true difference of means that a two-sided test at the 5 % level finds with
+    ``power`` (0.8 or 0.9), given the groups' sizes and their pooled SD (normal approximation:
+    (z₀.₉₇₅ + z_power) · SD · √(1/n₁ + 1/n₂))."""
+    z = {0.8: 0.8416, 0.9: 1.2816}[power]
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    pooled = np.sqrt(((len(a) - 1) * a.var(ddof=1) + (len(b) - 1) * b.var(ddof=1)) / (len(a) + len(b) - 2))
+    return float((1.95996 + z) * pooled * np.sqrt(1 / len(a) + 1 / len(b)))
+
+
+def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFrame:
+    """The same variant's runs in two schedules side by side: ``records`` maps (variant label,
+    schedule) to its runs, two schedules per variant, the first taken as the reference. Per row:
+    n, success in % (mean, 95 % bootstrap interval), mean steps (mean, interval), the runs whose
+    actor ends at a corner; per variant (on the second schedule's row): the difference of the means
+    from the first schedule's, an exact permutation test's p, and the difference each measure
+    would need to be found with 80 % power at these n."""
+    rows, reference = [], {}
+    for (variant, schedule), runs in records.items():
+        success = np.array([100 * r["tests"][0]["success_rate"] for r in runs])
+        steps = np.array([r["tests"][0]["mean_steps"] for r in runs])
+        corners = corner_of_each_run(runs)
+        low, high = bootstrap_interval(success)
+        steps_low, steps_high = bootstrap_interval(steps)
+        row = {"variant": variant, "schedule": schedule, "n": len(runs), "success %": success.mean(),
+               "success CI95 low": low, "success CI95 high": high, "mean steps": steps.mean(),
+               "steps CI95 low": steps_low, "steps CI95 high": steps_high,
+               "runs at a corner": f"{sum(c is not None for c in corners)}/{len(runs)}"}
+        if variant in reference and len(runs) > 1 and len(reference[variant][0]) > 1:
+            ref_success, ref_steps = reference[variant]
+            row.update({"success difference": success.mean() - ref_success.mean(),
+                        "success p": permutation_p_value(success, ref_success),
+                        "success detectable": detectable_difference(success, ref_success),
+                        "steps difference": steps.mean() - ref_steps.mean(),
+                        "steps p": permutation_p_value(steps, ref_steps),
+                        "steps detectable": detectable_difference(steps, ref_steps)})
+        reference.setdefault(variant, (success, steps))
+        rows.append(row)
+    return pd.DataFrame(rows)
