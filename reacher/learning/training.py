@@ -20,14 +20,12 @@ import torch
 from torch import nn
 
 from reacher.device import resolve_device
+from reacher.learning.episodes import RECORD_COLUMNS
 from reacher.learning.evaluation import Evaluation, evaluate_policy
 from reacher.learning.networks import to_action_space
 from reacher.profiles import Hyperparameters, get_hyperparameters
 from reacher.registry import make_env
 
-RECORD_COLUMNS = ["episode", "success", "return", "length", "step", "wall_time", "worker"]
-"""One row per finished episode: its outcome, the global step count at its end, the training's
-wall time (seconds, summed over resumptions) and the worker that played it (0 for the baseline)."""
 
 
 @dataclass

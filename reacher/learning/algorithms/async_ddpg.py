@@ -14,13 +14,12 @@ copies still miss the updates the others made since its own last one, but no two
 from __future__ import annotations
 
 import copy
-from typing import Any
 
 import numpy as np
 import torch
 
 from reacher.learning.algorithms.lockstep import LockstepWorkers
-from reacher.learning.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
+from reacher.learning.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext, WorkerSetup
 from reacher.learning.networks import Actor, Critic, copy_parameters, soft_update
 from reacher.profiles import Hyperparameters
 
@@ -75,11 +74,10 @@ def hogwild_update(actor: Actor, critic: Critic, shared: SharedNetworks, states:
     copy_parameters(critic, shared.critic)
 
 
-def async_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                      shared: SharedNetworks, counter: Any, updates: Any, total_steps: int, records: Any,
-                      wall_time: float) -> None:
+def async_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
     """One actor thread of lst:asyncDDPGHogwild, line by line."""
-    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, updates, total_steps, records)
+    worker = WorkerContext(rank, setup)
+    shared, hp, total_steps, wall_time = setup.shared, setup.hp, setup.total_steps, setup.wall_time
     actor, critic = copy.deepcopy(shared.actor), copy.deepcopy(shared.critic)  # θ'_μ, θ'_Q
     buffer: list[tuple] = []
     while not worker.done():                                                   # while T < T_max do

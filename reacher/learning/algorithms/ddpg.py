@@ -26,6 +26,7 @@ import torch
 from tqdm.auto import tqdm
 
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
 from reacher.learning.networks import Actor, Critic, actor_and_critic, is_frame_space, soft_update, to_action_space
 from reacher.profiles import Hyperparameters
@@ -81,7 +82,7 @@ class DDPG:
         self.env.reset(seed=seed)  # seeds the environment's generator; episodes reset without a seed
         self.env.action_space.seed(seed)
         self.step = 0
-        self.records: list[list] = []
+        self.records: list[Episode] = []
         self.wall_time = 0.0
 
     def actor_cpu(self) -> Actor:
@@ -134,7 +135,7 @@ class DDPG:
         return critic_loss.detach(), actor_loss.detach()
 
     def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
-              checkpoint_every: float = 30.0) -> list[list]:
+              checkpoint_every: float = 30.0) -> list[Episode]:
         """Train until ``total_steps`` environment steps; returns one row per finished episode."""
         saved = load_checkpoint(checkpoint)
         if saved is not None:
@@ -159,8 +160,8 @@ class DDPG:
                 bar.update(length)
                 self.wall_time = time.monotonic() - started
                 if terminated or truncated:
-                    self.records.append([len(self.records), bool(terminated), episode_return, length, self.step,
-                                         self.wall_time, 0])
+                    self.records.append(Episode(len(self.records), bool(terminated), episode_return, length, self.step,
+                                                self.wall_time, 0))
                     bar.set_postfix(success=f"{np.mean([r[1] for r in self.records[-25:]]):.2f}")
                 if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every or self.step >= total_steps):
                     save_checkpoint(checkpoint, self.state_dict())

@@ -12,13 +12,12 @@ workers take the lock depends on the operating system's scheduling. The lockstep
 
 from __future__ import annotations
 
-from typing import Any
 
 import numpy as np
 import torch
 
 from reacher.learning.algorithms.lockstep import LockstepWorkers
-from reacher.learning.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext
+from reacher.learning.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext, WorkerSetup
 from reacher.learning.networks import soft_update
 from reacher.profiles import Hyperparameters
 
@@ -43,11 +42,10 @@ def locked_update(shared: SharedNetworks, states: torch.Tensor, actions: torch.T
     soft_update(shared.actor_target, actor, hp.tau)                            # θ_μ⁻ ← τθ_μ + (1 − τ)θ_μ⁻
 
 
-def distributed_ddpg_worker(rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                            shared: SharedNetworks, counter: Any, updates: Any, total_steps: int, records: Any,
-                            wall_time: float, lock: Any) -> None:
+def distributed_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
     """One actor thread of lst:asyncDDPG, line by line."""
-    worker = WorkerContext(rank, env_id, env_kwargs, hp, seed, counter, updates, total_steps, records)
+    worker = WorkerContext(rank, setup)
+    shared, hp, total_steps, wall_time, lock = setup.shared, setup.hp, setup.total_steps, setup.wall_time, setup.lock
     actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
     buffer: list[tuple] = []
     while not worker.done():                                                   # while T < T_max do
@@ -106,7 +104,4 @@ class DistributedDDPG(ParallelDDPG):
     worker = staticmethod(distributed_ddpg_worker)
     lockstep = staticmethod(distributed_ddpg_lockstep)
 
-    def worker_args(self) -> tuple:
-        import torch.multiprocessing as mp
-
-        return (mp.get_context("spawn").Lock(),)
+    locked = True

@@ -36,6 +36,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
 from reacher.profiles import Hyperparameters
 from reacher.registry import make_vec_env, register_environments
@@ -121,7 +122,7 @@ class LockstepWorkers:
                 worker.copies = (copy.deepcopy(copies_of.actor), copy.deepcopy(copies_of.critic))
         self.T, self.updates, self.total_steps = 0, 0, 0
         self.round: Round | None = None
-        self.records: list[list] = []
+        self.records: list[Episode] = []
         self.wall_time = 0.0
         self._started = time.monotonic()
 
@@ -185,8 +186,8 @@ class LockstepWorkers:
             worker.target = float(round_.targets[rank]) if round_.targets is not None else 0.0
             yield worker
             if worker.terminal or worker.truncated:
-                self.records.append([len(self.records), worker.terminal, worker.episode_return, worker.t, self.T,
-                                     self.elapsed(), rank])
+                self.records.append(Episode(len(self.records), worker.terminal, worker.episode_return, worker.t, self.T,
+                                            self.elapsed(), rank))
                 worker.t, worker.episode_return = 0, 0.0
                 worker.noise.reset()  # a new random process 𝒩 for the next episode
             round_.next_rank += 1
@@ -223,7 +224,7 @@ class LockstepWorkers:
 
 def run_lockstep(name: str, algorithm: Callable[..., None], networks: Any, env_id: str, env_kwargs: dict,
                  hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
-                 device: torch.device, local_copies: bool = False, checkpoint_every: float = 30.0) -> list[list]:
+                 device: torch.device, local_copies: bool = False, checkpoint_every: float = 30.0) -> list[Episode]:
     """Run ``algorithm(networks, workers, hp)`` (a variant's lockstep body) until T reaches
     ``total_steps`` and return the episode records. With ``local_copies`` every worker has copies
     θ′ of actor and critic. Resumes from ``checkpoint`` if it exists; saves it every

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import queue
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -23,6 +24,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
 from reacher.learning.networks import actor_and_critic
 from reacher.profiles import Hyperparameters
@@ -87,17 +89,39 @@ class SharedNetworks:
                 optimizer.load_state_dict(state[name])
 
 
+@dataclass(frozen=True)
+class WorkerSetup:
+    """What every worker process of a run starts with, its rank apart."""
+
+    env_id: str
+    env_kwargs: dict
+    hp: Hyperparameters
+    seed: int
+    shared: SharedNetworks
+    counter: Any
+    """T, the steps of all workers together (a shared ``multiprocessing.Value``)."""
+    updates: Any
+    """The updates of all workers together (a shared ``multiprocessing.Value``)."""
+    total_steps: int
+    records: Any
+    """The queue the workers put their finished :class:`Episode` rows on."""
+    wall_time: float
+    """The training's wall time before this start (a resumed run's earlier attempts)."""
+    lock: Any = None
+    """The lock around every update (the distributed variant's), or None."""
+
+
 class WorkerContext:
     """What a worker process needs: its environment, its noise 𝒩 and scale ε, the counter T and
     the count of updates."""
 
-    def __init__(self, rank: int, env_id: str, env_kwargs: dict, hp: Hyperparameters, seed: int,
-                 counter: Any, updates: Any, total_steps: int, records: Any) -> None:
+    def __init__(self, rank: int, setup: WorkerSetup) -> None:
+        hp, seed = setup.hp, setup.seed
         torch.set_num_threads(1)  # many workers share the cores; one thread each
         torch.manual_seed(seed * 1000 + rank)
-        self.rank, self.hp, self.counter, self.updates = rank, hp, counter, updates
-        self.total_steps, self.records = total_steps, records
-        self.env = make_env(env_id, hp.max_episode_steps, **env_kwargs)
+        self.rank, self.hp, self.counter, self.updates = rank, hp, setup.counter, setup.updates
+        self.total_steps, self.records = setup.total_steps, setup.records
+        self.env = make_env(setup.env_id, hp.max_episode_steps, **setup.env_kwargs)
         self.env.reset(seed=seed * 1000 + rank)
         self.noise = OrnsteinUhlenbeckNoise(self.env.action_space.shape[0], hp.ou_theta, hp.ou_sigma, hp.ou_dt,
                                             rng=np.random.default_rng([seed, rank, 1]), reset=hp.ou_reset)
@@ -128,13 +152,13 @@ class WorkerContext:
         return self.counter.value >= self.hp.actor_delay_steps
 
     def report(self, success: bool, episode_return: float, length: int, step: int, wall_time_offset: float) -> None:
-        self.records.put([None, bool(success), float(episode_return), int(length), int(step),
-                          wall_time_offset + time.monotonic() - self.started, self.rank])
+        self.records.put(Episode(-1, bool(success), float(episode_return), int(length), int(step),
+                                 wall_time_offset + time.monotonic() - self.started, self.rank))
 
 
 def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: str, env_kwargs: dict,
                 hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
-                extra_args: tuple = (), checkpoint_every: float = 30.0) -> list[list]:
+                locked: bool = False, checkpoint_every: float = 30.0) -> list[Episode]:
     """Start ``hp.workers`` processes running ``worker``, watch them until T reaches
     ``total_steps``, and return the episode records. Resumes from ``checkpoint`` if it exists.
 
@@ -142,7 +166,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     keeps what was computed.
     """
     saved = load_checkpoint(checkpoint)
-    records: list[list] = []
+    records: list[Episode] = []
     start_step, start_updates, wall_time = 0, 0, 0.0
     if saved is not None:
         if saved.get("schedule", "processes") != "processes":
@@ -167,9 +191,9 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     elapsed = lambda: wall_time + time.monotonic() - started  # noqa: E731
     if start_step >= total_steps:
         return records
-    processes = [context.Process(target=worker, name=f"{name}-worker-{rank}", daemon=True,
-                                 args=(rank, env_id, env_kwargs, hp, seed, networks, counter, updates, total_steps, episodes,
-                                       wall_time, *extra_args))
+    setup = WorkerSetup(env_id, env_kwargs, hp, seed, networks, counter, updates, total_steps, episodes, wall_time,
+                        context.Lock() if locked else None)
+    processes = [context.Process(target=worker, name=f"{name}-worker-{rank}", daemon=True, args=(rank, setup))
                  for rank in range(hp.workers)]
     for process in processes:
         process.start()
@@ -179,9 +203,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     def drain(timeout: float) -> None:
         try:
             while True:
-                row = episodes.get(timeout=timeout)
-                row[0] = len(records)
-                records.append(row)
+                records.append(Episode(len(records), *episodes.get(timeout=timeout)[1:]))
                 timeout = 0.0
         except queue.Empty:
             pass
@@ -226,6 +248,8 @@ class ParallelDDPG:
     lockstep: Callable
     local_copies = False
     """Whether each worker learns from copies θ′ of the shared networks (the asynchronous variant)."""
+    locked = False
+    """Whether its worker processes update under one lock (the distributed variant)."""
     parallel = True
     in_thesis = True
 
@@ -252,10 +276,6 @@ class ParallelDDPG:
         self.networks = SharedNetworks(env.observation_space, env.action_space.shape[0], hyperparameters, seed,
                                        self.device, processes=hyperparameters.schedule == "processes")
 
-    def worker_args(self) -> tuple:
-        """Arguments of ``worker`` beyond the common ones (the distributed variant's lock)."""
-        return ()
-
     def actor_cpu(self) -> nn.Module:
         return copy.deepcopy(self.networks.actor).cpu().eval()
 
@@ -263,7 +283,7 @@ class ParallelDDPG:
         return copy.deepcopy(self.networks.critic).cpu().eval()
 
     def learn(self, total_steps: int, checkpoint: Path | None = None, progress: bool = True,
-              checkpoint_every: float = 30.0) -> list[list]:
+              checkpoint_every: float = 30.0) -> list[Episode]:
         if self.hp.schedule == "lockstep":
             from reacher.learning.algorithms.lockstep import run_lockstep
 
@@ -271,5 +291,5 @@ class ParallelDDPG:
                                 self.seed, total_steps, checkpoint, progress, self.device, self.local_copies,
                                 checkpoint_every)
         return run_workers(self.name, self.worker, self.networks, self.env_id, self.env_kwargs, self.hp, self.seed,
-                           total_steps, checkpoint, progress, extra_args=self.worker_args(),
+                           total_steps, checkpoint, progress, locked=self.locked,
                            checkpoint_every=checkpoint_every)

@@ -1,0 +1,27 @@
+"""The learning record: one row per finished training episode, as every algorithm writes it."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Episode(NamedTuple):
+    """One finished training episode."""
+
+    episode: int
+    """Its index in the record (the order in which episodes finished)."""
+    success: bool
+    episode_return: float
+    length: int
+    """Its steps."""
+    step: int
+    """The global step count T at its end."""
+    wall_time: float
+    """The training's wall time at its end (seconds, summed over resumptions)."""
+    worker: int
+    """The worker that played it (0 for the baseline)."""
+
+
+RECORD_COLUMNS = ["episode", "success", "return", "length", "step", "wall_time", "worker"]
+"""The columns of ``train(...).record`` and of a record's ``learning``: :class:`Episode`'s fields in
+order (``return`` for ``episode_return``)."""
