@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from reacher import paths
+from reacher.reporting import thesis
 from reacher.paths import write_atomic
 
 
@@ -230,3 +231,63 @@ def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFr
         reference.setdefault(variant, (success, steps))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def wall_time_table(records: dict[str, list[dict]], labels: dict[str, str], side_by_side: int) -> pd.DataFrame:
+    """tab:wallTimePhysicalStates from the runs' records: per experiment (``labels``: name → row) its
+    workers, schedule and cores used (a lockstep run one, worker processes at most
+    ``side_by_side``, the runs that shared the machine), the mean training wall time per run and its
+    SD, steps/s, the speed-up over the DDPG baseline's row and the thesis' claim."""
+    rows = []
+    for name, label in labels.items():
+        runs = records.get(name) or []
+        if not runs:
+            continue
+        times = pd.Series([r["training_wall_time"] for r in runs])
+        config = runs[0]["config"]
+        workers = config.get("workers", 1)
+        lockstep = config["hyperparameters"].get("schedule") == "lockstep"
+        rows.append({"experiment": label, "workers": workers,
+                     "schedule": config["hyperparameters"].get("schedule", "processes") if "workers" in config else "",
+                     "cores used": 1 if lockstep else min(workers, side_by_side),
+                     "runs": len(runs), "steps": config["steps"], "wall time per run (s)": times.mean(),
+                     "SD (s)": times.std(ddof=1) if len(times) > 1 else float("nan"),
+                     "steps/s": config["steps"] / times.mean()})
+    table = pd.DataFrame(rows)
+    if table.empty:
+        return table
+    baseline = table.loc[table["experiment"] == "DDPG baseline", "wall time per run (s)"]
+    table["speed-up over the baseline"] = baseline.iloc[0] / table["wall time per run (s)"] if len(baseline) else float("nan")
+    table["thesis speed-up"] = table["experiment"].map({"asynchronous DDPG": f"> {thesis.ASYNC_SPEEDUP:g}"}).fillna("")
+    return table
+
+
+def vae_convergence(pretraining: pd.DataFrame, vae_records: list[dict], vae: str, autoencoder: str, latent: int,
+                    batches: int) -> str:
+    """Notebook 06's answer, in numbers, to whether the VAE converged: its held-out reconstruction
+    error against the mean frame's, its active code units and KL per frame, and the batch at which
+    its KL term first fell below 0.01 nats (posterior collapse), beside the full autoencoder's
+    summed error. ``pretraining``: :func:`pixel_pretraining_table`'s rows; ``vae``, ``autoencoder``:
+    their labels there."""
+    rows = pretraining[pretraining["model"] == vae]
+    full = pretraining[pretraining["model"] == autoencoder]
+    reconstruction, mean_frame = rows["reconstruction MSE"].to_numpy(), rows["mean frame's MSE"].to_numpy()
+    pixels = 64 * 64  # the grey planar frame: the VAE's reconstruction term is the summed squared error
+    losses = [pd.DataFrame(r["losses"]) for r in vae_records]
+    collapsed_at = [int(l.loc[l["kl"] < 0.01, "batch"].min()) if (l["kl"] < 0.01).any() else None for l in losses]
+    return (
+        f"**Does the VAE converge?** In {(reconstruction < 0.99 * mean_frame).sum()} of {len(rows)} pretrainings its held-out "
+        "reconstruction error is more than 1 % below the mean frame's ("
+        + ", ".join(f"{a:.5f} against {b:.5f}: {100 * a / b:.1f} %" for a, b in zip(reconstruction, mean_frame)) + "); "
+        f"code units that carry information (mean KL above 0.01 nats): "
+        f"{', '.join(str(int(u)) for u in rows['active code units'])} of {latent}; KL per frame "
+        f"{', '.join(f'{k:.2g}' for k in rows['KL per frame'])} nats. A VAE whose KL term pulls every unit to the prior "
+        "(no active unit) has collapsed: its decoder draws the mean frame whatever the input, and its code tells the "
+        "DDPG nothing. Why, in numbers: the code was worth having — the full autoencoder's code cuts the summed squared "
+        f"error per frame from {pixels * mean_frame.mean():.1f} (the mean frame) to {pixels * full['reconstruction MSE'].mean():.1f} — "
+        f"but the KL term drove every unit to the prior early (its mean over a logging interval first fell below 0.01 "
+        f"nats per frame at batch {', '.join(str(b) for b in collapsed_at)} of {batches:,}), before the encoder "
+        "carried anything, and a decoder that has learnt "
+        "to ignore its input (then pure noise) gives the encoder almost no gradient to leave it (posterior collapse). "
+        "KL annealing or free bits are the usual remedies; they are beyond the thesis' VAE and not tried here.")
+

@@ -85,3 +85,22 @@ def pixels_thesis_table() -> pd.DataFrame:
     scores = pd.Series(raw, dtype=float)
     return pd.DataFrame([{"experiment": "full autoencoder", "max": scores.max(), "mean": scores.mean(),
                           "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))}])
+
+
+PRETRAININGS = 2
+"""Thesis 6.2 and 6.3: pretrainings of each state model ("pretrained two times")."""
+PRETRAINING_BATCHES = 100_000
+"""Thesis 6.2 and 6.3: batches of each pretraining."""
+RL_RUNS_PER_MODEL = 3
+"""Thesis 6.2 and 6.3: DDPG runs on each pretrained model."""
+TEST_EPISODES = 100
+"""Test episodes of each run (6.1–6.3), the end-to-end run apart."""
+ENDTOEND_TEST_EPISODES = 500
+"""Thesis 6.3: test episodes of its one end-to-end run."""
+
+
+def endtoend_thesis_table() -> pd.DataFrame:
+    """Thesis 6.3's end-to-end row: the one asynchronous run's success in % (mean and max alike)."""
+    (score,) = PIXELS_RAW_SCORES["end-to-end asynchronous DDPG"]
+    return pd.DataFrame([{"experiment": "end-to-end asynchronous DDPG", "mean": float(score), "max": float(score)}])
+
