@@ -43,7 +43,7 @@ def finished(names):
     found = {}
     for name in names:
         for spec in run_specs(name, SMOKE):
-            path = spec.path("smoke")
+            path = spec.path()
             if path.exists():
                 found[path] = (path.stat().st_mtime_ns, json.loads(path.read_text())["started"])
     return found

@@ -196,7 +196,8 @@ def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
     records = run_experiments(["physical_inverse_model", "physical_ddpg"], "smoke", progress=False)
     before = sorted(tmp_path.glob("results/smoke/*/*.json"))
-    run_notebook("07", tmp_path / "07.ipynb", profile="smoke")
+    # overrides as papermill's -p passes it: a JSON string
+    run_notebook("07", tmp_path / "07.ipynb", profile="smoke", overrides="{}")
     assert sorted(tmp_path.glob("results/smoke/*/*.json")) == before
     table = pd.read_csv(tmp_path / "results/smoke/tables/thesisComparison.csv").set_index("experiment")
     assert len(table) == 14 and table.loc["DDPG baseline", "n"] == len(records["physical_ddpg"])
@@ -284,6 +285,30 @@ def test_unknown_parameter_or_profile_is_a_clear_error():
         run_notebook("01", profile="tiny")
     with pytest.raises(ValueError, match="no notebook '99'"):
         run_notebook("99")
+
+
+def test_notebook_parameters_take_overrides_as_json_and_name_a_wrong_one():
+    from reacher.reporting.notebooks import notebook_profile
+
+    assert notebook_profile("smoke", '{"reference_episodes": 7}').reference_episodes == 7
+    assert notebook_profile("smoke", {"reference_episodes": 7}).reference_episodes == 7
+    assert notebook_profile("smoke", "").reference_episodes == notebook_profile("smoke", {}).reference_episodes == 20
+    with pytest.raises(ValueError, match=r"overrides='\{reference_episodes: 7\}' is not JSON"):
+        notebook_profile("smoke", "{reference_episodes: 7}")
+    with pytest.raises(ValueError, match=r"overrides=\[1\]; expected a mapping"):
+        notebook_profile("smoke", [1])
+    with pytest.raises(ValueError, match="profile parameter reference_episodes='7' must be of type int"):
+        notebook_profile("smoke", '{"reference_episodes": "7"}')
+    with pytest.raises(ValueError, match=r"profile='tiny'; expected one of \['full', 'quick', 'smoke'\]"):
+        notebook_profile("tiny")
+    with pytest.raises(ValueError, match=r"processes=0; expected None \(one per core\) or a positive int"):
+        notebook_profile("smoke", processes=0)
+    with pytest.raises(ValueError, match="rerun='yes'; expected True or False"):
+        notebook_profile("smoke", rerun="yes")
+    with pytest.raises(ValueError, match="device=3; expected a torch device's name"):
+        notebook_profile("smoke", device=3)
+    with pytest.raises(ValueError, match="unknown notebook parameter 'episodes'"):
+        notebook_profile("smoke", episodes=3)
 
 
 def test_paths_resolve_from_the_repository_root(monkeypatch, tmp_path):

@@ -29,7 +29,7 @@ def test_a_smoke_sweep_on_ray_gives_the_pools_scores_and_a_failure_names_its_run
     assert all(len(on_ray[name]) == len(run_specs(name, smoke)) for name in DETERMINISTIC)
     # the driver wrote the pretraining's model beside its record, and the RL runs link that record
     (pretraining,) = run_specs("pretrain_forward_clean", smoke)
-    assert pretraining.model_path("smoke").exists()
+    assert pretraining.model_path().exists()
     assert {r["representation"]["key"] for r in on_ray["hybrid_forward_clean"]} == {pretraining.key}
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path / "pool"))
@@ -40,7 +40,7 @@ def test_a_smoke_sweep_on_ray_gives_the_pools_scores_and_a_failure_names_its_run
     stamps = {name: [r["started"] for r in runs] for name, runs in on_ray.items()}
     again = run_experiments(DETERMINISTIC, "smoke", processes=2, backend="ray", progress=False)
     assert {name: [r["started"] for r in runs] for name, runs in again.items()} == stamps
-    assert json.loads(pretraining.path("smoke").read_text())["errors"]
+    assert json.loads(pretraining.path().read_text())["errors"]
 
 
 def test_bad_backend_arguments_are_clear_errors():

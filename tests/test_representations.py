@@ -184,15 +184,15 @@ def test_a_ddpg_run_on_a_state_model_reuses_its_pretraining_and_links_its_record
     records = run_experiments(["hybrid_forward_clean"], "smoke", processes=2, progress=False)["hybrid_forward_clean"]
     (pretraining,) = run_specs("pretrain_forward_clean", SMOKE)
     assert len(records) == SMOKE.pretrain_runs * SMOKE.hybrid_runs
-    written = json.loads(pretraining.path("smoke").read_text())
-    stamp = pretraining.model_path("smoke").stat().st_mtime_ns
+    written = json.loads(pretraining.path().read_text())
+    stamp = pretraining.model_path().stat().st_mtime_ns
     for record in records:
         link = record["representation"]
         assert link["key"] == pretraining.key and link["errors"] == written["errors"]
         assert record["config"]["env_id"] == "reacher/EncodedPlanarReacher-v0" and record["tests"][0]["episodes"] == 20
     # more runs on the same model: the model is not trained again
     run_experiments(["hybrid_forward_clean"], get_profile("smoke", hybrid_runs=3), processes=1, progress=False)
-    assert pretraining.model_path("smoke").stat().st_mtime_ns == stamp
+    assert pretraining.model_path().stat().st_mtime_ns == stamp
     assert len(list((tmp_path / "results/smoke/pretrain_forward_clean").glob("*.json"))) == 1
 
 

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(f"error: {error}")
         for name, declared in EXPERIMENTS.items():
             specs = run_specs(declared, profile, args.device)
-            found = sum(spec.path(profile.name).exists() for spec in specs)
+            found = sum(spec.path().exists() for spec in specs)
             print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
                   f"{declared.thesis_section}) {found}/{len(specs)}")
         return

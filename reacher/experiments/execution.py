@@ -41,7 +41,7 @@ def provenance(device: str) -> dict[str, Any]:
             "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()}}
 
 
-def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
+def execute_run(spec: RunSpec) -> dict[str, Any]:
     """Compute one run (training, then its tests) and return its record; nothing is written but
     the training's checkpoint."""
     import torch
@@ -57,16 +57,16 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
     learning, extra, env_kwargs = None, {}, {}
     untested = {"pretrain": _pretrain, "sb3_comparison": _compare_with_sb3}  # runs with no policy test of ours
     if method in untested:
-        extra = untested[method](spec, profile)
+        extra = untested[method](spec)
         return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
-                "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
+                "seed": seed, "key": spec.key, "profile": spec.profile, "config": config, **source,
                 "started": started, "wall_time": time.time() - started, **extra, "tests": []}
     if "representation" in config:
-        env_kwargs, extra["representation"] = _representation(spec, profile)
+        env_kwargs, extra["representation"] = _representation(spec)
     if method in LEARNERS:
         from reacher.learning.training import ActorPolicy
 
-        result, extra["diagnostics"] = _train_and_diagnose(spec, profile, env_kwargs)
+        result, extra["diagnostics"] = _train_and_diagnose(spec, env_kwargs)
         learning = result.record.to_dict(orient="list")
         extra["training_wall_time"] = result.wall_time
         policy = ActorPolicy(result.actor)
@@ -103,17 +103,17 @@ def execute_run(spec: RunSpec, profile: str) -> dict[str, Any]:
                       "episode_steps": [int(n) for n in np.asarray(evaluation.lengths)[order]],
                       "episode_successes": [bool(x) for x in np.asarray(evaluation.successes)[order]]})
     return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
-            "seed": seed, "key": spec.key, "profile": profile, "config": config, **source,
+            "seed": seed, "key": spec.key, "profile": spec.profile, "config": config, **source,
             "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
 
 
-def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
+def _pretrain(spec: RunSpec) -> dict[str, Any]:
     """A pretraining run: the memory (built once, shared by every model of its background), the
     model trained and written beside the record, its held-out errors and loss curve."""
     from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain, save_state_model
 
     config = spec.config
-    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(profile) / "memories",
+    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(spec.profile) / "memories",
                                               progress=False)
     model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["model_config"].items()})
     teacher = None
@@ -121,17 +121,17 @@ def _pretrain(spec: RunSpec, profile: str) -> dict[str, Any]:
         from reacher.representations import load_state_model
 
         (required,) = spec.requires
-        teacher = load_state_model(required.model_path(profile))
+        teacher = load_state_model(required.model_path())
     result = pretrain(config["kind"], memory, config["batches"], seed=spec.seed, device=config["device"],
-                      checkpoint=spec.checkpoint(profile), mean_removal=config["mean_removal"], config=model_config,
+                      checkpoint=spec.checkpoint(), mean_removal=config["mean_removal"], config=model_config,
                       progress=False, teacher=teacher)
-    save_state_model(result.model, spec.model_path(profile))
-    return {"model": spec.model_path(profile).name, "training_wall_time": result.wall_time,
+    save_state_model(result.model, spec.model_path())
+    return {"model": spec.model_path().name, "training_wall_time": result.wall_time,
             "batches_per_second": result.batches_per_second, "memory": memory.spec.name,
             "errors": heldout_errors(result.model, memory), "losses": result.losses.to_dict(orient="list")}
 
 
-def _compare_with_sb3(spec: RunSpec, profile: str) -> dict[str, Any]:
+def _compare_with_sb3(spec: RunSpec) -> dict[str, Any]:
     """Our DDPG and SB3's trained side by side (:func:`reacher.learning.sb3_baseline.compare_on_pendulum`):
     both learning curves and both test returns."""
     from reacher.learning.sb3_baseline import compare_on_pendulum
@@ -140,11 +140,11 @@ def _compare_with_sb3(spec: RunSpec, profile: str) -> dict[str, Any]:
     return {"curves": curves.to_dict(orient="list"), "comparison": tests.to_dict(orient="list")}
 
 
-def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[str, Any]]:
+def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     """The environment arguments of a run on a state model, and the link to its pretraining's record."""
     (model,) = spec.requires
-    record = json.loads(model.path(profile).read_text())
-    path = model.model_path(profile)
+    record = json.loads(model.path().read_text())
+    path = model.model_path()
     if not path.exists():
         raise FileNotFoundError(f"{model}'s record is there but its model {path.name} is not; "
                                 f"rerun {model.experiment.name} with force=True")
@@ -154,7 +154,7 @@ def _representation(spec: RunSpec, profile: str) -> tuple[dict[str, Any], dict[s
     return {"model": str(path), "background_noise": spec.config["background_noise"], "device": spec.config["device"]}, link
 
 
-def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:
+def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:
     """Train a DDPG run on the planar reacher up to its diagnostic step, diagnose its actor and critic
     (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
     there and diagnose again. The early stage keeps a checkpoint of its own until the run is
@@ -165,7 +165,7 @@ def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = N
 
     config = spec.config
     kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
-    checkpoint, early_checkpoint = spec.checkpoints(profile)
+    checkpoint, early_checkpoint = spec.checkpoints()
     if config["env_id"] != PLANAR:  # the diagnostics need the planar arm's kinematics
         return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint,
                      env_kwargs=env_kwargs, **kwargs), {}
@@ -179,11 +179,11 @@ def _train_and_diagnose(spec: RunSpec, profile: str, env_kwargs: dict | None = N
     return result, diagnostics
 
 
-def compute_and_save(spec: RunSpec, profile: str) -> str:
+def compute_and_save(spec: RunSpec) -> str:
     """A pool or Ray task: compute the run, write its record atomically, drop its checkpoints."""
-    record = execute_run(spec, profile)
-    path = spec.path(profile)
+    record = execute_run(spec)
+    path = spec.path()
     write_atomic(path, json.dumps(record, indent=1) + "\n")
-    for checkpoint in spec.checkpoints(profile):
+    for checkpoint in spec.checkpoints():
         checkpoint.unlink(missing_ok=True)
     return str(path)

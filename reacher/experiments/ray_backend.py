@@ -12,15 +12,15 @@ from reacher.experiments.execution import compute_and_save
 from reacher.experiments.runs import RunSpec, files_of, readiness
 
 
-def ray_task(spec: RunSpec, profile: str, inputs: dict[str, bytes]) -> dict[str, bytes]:
+def ray_task(spec: RunSpec, inputs: dict[str, bytes]) -> dict[str, bytes]:
     """A Ray task: put the files of the runs it requires into this machine's results folder,
     compute the run, and return the files it made (relative path → bytes) for the driver to write."""
-    root = paths.results_dir(profile)
+    root = paths.results_dir(spec.profile)
     for relative, data in inputs.items():
         if not (root / relative).exists():
             write_atomic(root / relative, data)
-    compute_and_save(spec, profile)
-    return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec, profile)}
+    compute_and_save(spec)
+    return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec)}
 
 
 def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: str | None, bar: Any,
@@ -48,7 +48,7 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
         while pending or running:
             waiting_for = {str(s) for s in [*pending, *running.values()]}
             for spec in list(pending):
-                state = readiness(spec, waiting_for, profile)
+                state = readiness(spec, waiting_for)
                 if state == "wait":
                     continue
                 pending.remove(spec)
@@ -56,9 +56,9 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
                     failures.append(state)
                     bar.update(1)
                     continue
-                inputs = {str(path.relative_to(root)): path.read_bytes() for r in spec.requires for path in files_of(r, profile)}
+                inputs = {str(path.relative_to(root)): path.read_bytes() for r in spec.requires for path in files_of(r)}
                 gpus = 1 if str(spec.config.get("device", "cpu")).startswith("cuda") else 0
-                running[task.options(num_cpus=min(spec.cores, largest), num_gpus=gpus).remote(spec, profile, inputs)] = spec
+                running[task.options(num_cpus=min(spec.cores, largest), num_gpus=gpus).remote(spec, inputs)] = spec
             if not running:
                 continue
             done, _ = ray.wait(list(running), num_returns=1)

@@ -18,7 +18,7 @@ def load_records(name: str | Experiment, profile: str | Profile = "quick", devic
     profile = get_profile(profile) if isinstance(profile, str) else profile
     records = []
     for spec in run_specs(name, profile, device):
-        path = spec.path(profile.name)
+        path = spec.path()
         if path.exists():
             records.append(json.loads(path.read_text()))
     return records
@@ -44,4 +44,4 @@ def trained_state_model(name: str | Experiment, profile: str | Profile = "quick"
     from reacher.representations import load_state_model
 
     profile = get_profile(profile) if isinstance(profile, str) else profile
-    return load_state_model(run_specs(name, profile, device)[run].model_path(profile.name))
+    return load_state_model(run_specs(name, profile, device)[run].model_path())

@@ -23,6 +23,9 @@ class RunSpec:
     config: dict = field(hash=False)
     requires: tuple[RunSpec, ...] = field(default=(), hash=False)
     """Runs whose records this one needs first (a DDPG run on a state model: its pretraining)."""
+    profile: str = field(default="quick", compare=False)
+    """The profile whose results folder holds its files (not part of its key: a profile names only
+    where a run is kept, its protocol says what the run is)."""
 
     @property
     def key(self) -> str:
@@ -44,21 +47,21 @@ class RunSpec:
         algorithm = ALGORITHMS.get(self.config["method"])
         return algorithm.cores_for(get_hyperparameters(**self.config["hyperparameters"])) if algorithm else 1
 
-    def path(self, profile: str) -> Path:
-        return paths.results_dir(profile) / self.experiment.name / self.filename
+    def path(self) -> Path:
+        return paths.results_dir(self.profile) / self.experiment.name / self.filename
 
-    def checkpoint(self, profile: str, stage: str = "") -> Path:
+    def checkpoint(self, stage: str = "") -> Path:
         """Where the training in progress is kept; ``stage="early"``: the one that stops at the
         diagnostic step."""
         name = self.filename.replace(".json", f"-{stage}.pt" if stage else ".pt")
-        return paths.results_dir(profile) / self.experiment.name / "checkpoints" / name
+        return paths.results_dir(self.profile) / self.experiment.name / "checkpoints" / name
 
-    def checkpoints(self, profile: str) -> list[Path]:
-        return [self.checkpoint(profile), self.checkpoint(profile, "early")]
+    def checkpoints(self) -> list[Path]:
+        return [self.checkpoint(), self.checkpoint("early")]
 
-    def model_path(self, profile: str) -> Path:
+    def model_path(self) -> Path:
         """Where a pretraining run keeps its trained model, beside its record."""
-        return self.path(profile).with_suffix(".model.pt")
+        return self.path().with_suffix(".model.pt")
 
     def __str__(self) -> str:
         return f"{self.experiment.name}/{self.filename}"
@@ -95,17 +98,18 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     if declared.teacher:  # run i learns the codes of the teacher's run i
         teachers = run_specs(declared.teacher, profile, device)
         return [RunSpec(declared, i, profile.seed + i,
-                        {**config, "teacher": {"experiment": t.experiment.name, "seed": t.seed, "key": t.key}}, (t,))
+                        {**config, "teacher": {"experiment": t.experiment.name, "seed": t.seed, "key": t.key}}, (t,),
+                        profile.name)
                 for i, t in zip(range(runs), teachers)]
     if not declared.representation:
-        return [RunSpec(declared, i, profile.seed + i, config) for i in range(runs)]
+        return [RunSpec(declared, i, profile.seed + i, config, profile=profile.name) for i in range(runs)]
     # a run on a state model names its pretraining's key, so that a retrained model is a new run
     models = run_specs(declared.representation, profile, device)
     specs = []
     for i in range(runs):
         model = models[i // profile.hybrid_runs]
         link = {"experiment": model.experiment.name, "seed": model.seed, "key": model.key}
-        specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, (model,)))
+        specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, (model,), profile.name))
     return specs
 
 
@@ -115,17 +119,17 @@ def evaluation_seed(run_seed: int, test: int) -> int:
     return 1_000_000 + 10_000 * run_seed + 1000 * test
 
 
-def readiness(spec: RunSpec, waiting_for: set[str], profile: str) -> str:
+def readiness(spec: RunSpec, waiting_for: set[str]) -> str:
     """Whether ``spec`` can start, for either backend: ``"wait"`` while a run it requires is among
     ``waiting_for`` (pending or running), ``"ready"`` when every one is written, else the failure
     to report (a required run ended without its record)."""
     if any(str(r) in waiting_for for r in spec.requires):
         return "wait"
-    if any(not r.path(profile).exists() for r in spec.requires):
+    if any(not r.path().exists() for r in spec.requires):
         return f"{spec}: its required run {', '.join(map(str, spec.requires))} failed"
     return "ready"
 
 
-def files_of(spec: RunSpec, profile: str) -> list[Path]:
+def files_of(spec: RunSpec) -> list[Path]:
     """What a finished run leaves in the results folder: a pretraining's model, then its record."""
-    return ([spec.model_path(profile)] if spec.experiment.method == "pretrain" else []) + [spec.path(profile)]
+    return ([spec.model_path()] if spec.experiment.method == "pretrain" else []) + [spec.path()]

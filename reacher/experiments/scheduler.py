@@ -78,13 +78,13 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
         raise ValueError(f"processes={processes!r}; expected a positive int (or None: one per core)")
     requested = [spec for declared in experiments for spec in run_specs(declared, profile, device)]
     specs = list({str(spec): spec for spec in [r for spec in requested for r in spec.requires] + requested}.values())
-    pending = [spec for spec in specs if force or not spec.path(profile.name).exists()]
+    pending = [spec for spec in specs if force or not spec.path().exists()]
     limit = math.inf if force else profile.unasked_core_hours if core_hours is None else core_hours
     if pending and math.isfinite(limit):
         pending = _affordable(pending, profile, limit)
     if force:
         for spec in pending:
-            for checkpoint in spec.checkpoints(profile.name):
+            for checkpoint in spec.checkpoints():
                 checkpoint.unlink(missing_ok=True)
     failures: list[str] = []
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
@@ -113,7 +113,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
             # and whose required runs are written
             for spec in list(pending) if not broken else []:
                 need = min(spec.cores, processes)
-                state = readiness(spec, waiting_for, profile.name)
+                state = readiness(spec, waiting_for)
                 if state == "wait":
                     continue
                 if state != "ready":
@@ -122,7 +122,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
                     bar.update(1)
                     continue
                 if busy + need <= processes:
-                    running[pool.submit(compute_and_save, spec, profile.name)] = spec
+                    running[pool.submit(compute_and_save, spec)] = spec
                     pending.remove(spec)
                     busy += need
             done, _ = futures.wait(running, return_when=futures.FIRST_COMPLETED) if running else (set(), set())

@@ -12,14 +12,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import papermill
 from jupyter_client.manager import AsyncKernelManager
 
 from reacher import paths
-from reacher.profiles import PROFILES
+from reacher.profiles import PROFILES, Profile, get_profile
+
+PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
+    "device": ("a torch device's name such as 'auto', 'cpu' or 'cuda'", lambda v: isinstance(v, str)),
+    "processes": ("None (one per core) or a positive int",
+                  lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0)),
+    "rerun": ("True or False", lambda v: isinstance(v, bool)),
+}
+"""The notebook parameters besides ``profile`` and ``overrides``: the form each must have."""
 
 
 class LocalKernelManager(AsyncKernelManager):
@@ -29,6 +37,33 @@ class LocalKernelManager(AsyncKernelManager):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("transport", "ipc")
         super().__init__(**kwargs)
+
+
+def notebook_profile(profile: Any, overrides: Any = None, **parameters: Any) -> Profile:
+    """The profile a notebook's ``parameters`` cell asks for, each parameter checked first: ``profile``
+    a profile's name; ``overrides`` a mapping of profile numbers or the same as a JSON string (what
+    ``papermill -p overrides '{"reference_episodes": 100}'`` passes); the others as
+    :data:`PARAMETER_FORMS` says. A wrong one is a ``ValueError`` naming it and the form expected."""
+    if not isinstance(profile, str) or profile not in PROFILES:
+        raise ValueError(f"notebook parameter profile={profile!r}; expected one of {sorted(PROFILES)}")
+    if isinstance(overrides, str):
+        try:
+            overrides = json.loads(overrides) if overrides.strip() else {}
+        except json.JSONDecodeError as error:
+            raise ValueError(f"notebook parameter overrides={overrides!r} is not JSON ({error.msg}); expected a mapping "
+                             f"such as {{\"reference_episodes\": 100}}, or its JSON string") from None
+    if overrides is None:
+        overrides = {}
+    if not isinstance(overrides, Mapping):
+        raise ValueError(f"notebook parameter overrides={overrides!r}; expected a mapping of profile numbers such as "
+                         f"{{\"reference_episodes\": 100}}, or its JSON string")
+    for name, value in parameters.items():
+        if name not in PARAMETER_FORMS:
+            raise ValueError(f"unknown notebook parameter {name!r}; expected one of {sorted(PARAMETER_FORMS)}")
+        form, valid = PARAMETER_FORMS[name]
+        if not valid(value):
+            raise ValueError(f"notebook parameter {name}={value!r}; expected {form}")
+    return get_profile(profile, **overrides)
 
 
 def notebook_paths() -> list[Path]:
@@ -42,6 +77,8 @@ def run_notebook(notebook: str | Path, output: str | Path | None = None, profile
 
     Raises ``ValueError`` for an unknown notebook, profile or parameter. Returns the executed copy.
     """
+    import papermill
+
     path = _find(notebook)
     if profile not in PROFILES:
         raise ValueError(f"unknown profile {profile!r}; expected one of {sorted(PROFILES)}")
@@ -75,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=None, help="notebook numbers or names (default: all)")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=JSON", help="further notebook parameters")
     args = parser.parse_args(argv)
+    import papermill
+
     extra: dict[str, Any] = {}
     for item in args.set:
         name, _, value = item.partition("=")
