@@ -46,3 +46,34 @@ def test_a_corner_actor_is_recognised_by_its_scores_and_nothing_else_is():
     # the same corner on other episodes does not match
     moved = test_of(ConstantPolicy((1.0, 1.0)), seed=5000)  # episodes seeded 5000.., not 7..
     assert matching_corner({**moved, "test_seed": 7}) is None
+
+
+def test_direct_reach_passes_a_closed_loop_reach_and_fails_every_spin():
+    """The direct reach (reacher.learning.evaluation.direct_reach) on 100 seeded episodes: the
+    Jacobian controller reaches all it counts, a controller at 80 % of its speed nearly all (a
+    closed-loop reach that is slower), while the corners and the best constant action score 0 and a
+    constant action it does not exclude, a random policy and an arm standing still stay far below.
+    Deterministic: no false failures."""
+    import numpy as np
+
+    from reacher.learning.evaluation import CORNERS, direct_reach, episode_outcomes
+    from reacher.learning.policies import ConstantPolicy, JacobianPolicy, RandomPolicy
+
+    seed, episodes, best = 1_000_000, 100, (0.7, 1.0)
+    constants = (*CORNERS, best)
+
+    def test_of(policy) -> dict:
+        steps, successes = episode_outcomes(policy, episodes, seed)
+        return {"episodes": episodes, "test_seed": seed, "episode_steps": steps.tolist(),
+                "episode_successes": successes.tolist()}
+
+    jacobian = JacobianPolicy()
+    rate, counted = direct_reach(test_of(jacobian), constants)
+    assert rate == 1.0 and 20 <= counted < episodes  # some episodes a spin reaches as fast: not counted
+    slower, _ = direct_reach(test_of(lambda observation: 0.8 * jacobian(observation)), constants)
+    assert slower >= 0.9
+    for action in (*CORNERS, best):
+        assert direct_reach(test_of(ConstantPolicy(np.array(action, np.float32))), constants)[0] == 0.0
+    for policy in (ConstantPolicy(np.array([1.0, 0.25], np.float32)), RandomPolicy(0), ConstantPolicy(np.zeros(2))):
+        assert direct_reach(test_of(policy), constants)[0] < 0.3
+    assert direct_reach({"episodes": episodes, "test_seed": seed, "success_rate": 1.0}) is None  # an older record

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -117,5 +118,90 @@ def matching_corner(test: dict[str, Any], env_id: str = "reacher/PlanarReacher-v
     return None
 
 
-__all__ = ["CORNERS", "Evaluation", "evaluate_policy", "best_constant_action", "matching_corner"]
+REACH_FACTOR = 1.5
+"""The direct reach's time limit on an episode, in multiples of the Jacobian controller's steps on
+the same episode (calibrated in notebook 01, table directReachCalibration)."""
+
+
+def episode_outcomes(policy: Policy, episodes: int, seed: int,
+                     env_id: str = "reacher/PlanarReacher-v0") -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's steps and success, in the order of its seed (``seed``, ``seed + 1``, …): the
+    order in which a record's test keeps ``episode_steps`` and ``episode_successes``."""
+    evaluation = evaluate_policy(policy, env_id, episodes=episodes, seed=seed)
+    order = np.argsort(evaluation.env_index, kind="stable")
+    return evaluation.lengths[order], evaluation.successes[order]
+
+
+@functools.lru_cache(maxsize=512)
+def spin_reached(episodes: int, seed: int, constants: tuple[tuple[float, float], ...], factor: float = REACH_FACTOR,
+                 env_id: str = "reacher/PlanarReacher-v0") -> tuple[np.ndarray, np.ndarray]:
+    """For the test episodes ``seed``, ``seed + 1``, …: the Jacobian controller's steps on each, and
+    which of them some constant action of ``constants`` reaches within ``factor`` times those steps."""
+    from reacher.learning.policies import JacobianPolicy
+
+    jacobian, _ = episode_outcomes(JacobianPolicy(), episodes, seed, env_id)
+    reached = np.zeros(episodes, dtype=bool)
+    for action in constants:
+        steps, successes = episode_outcomes(ConstantPolicy(np.asarray(action, dtype=np.float32)), episodes, seed, env_id)
+        reached |= successes & (steps <= factor * jacobian)
+    return jacobian, reached
+
+
+def direct_reach(test: dict[str, Any], constants: tuple[tuple[float, float], ...] = CORNERS, factor: float = REACH_FACTOR,
+                 env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, int] | None:
+    """The success measure a spinning arm cannot pass: the share of the test's episodes reached within
+    ``factor`` times the Jacobian controller's steps on the same episode, counted on the episodes
+    that no constant action of ``constants`` (the corners, and the best constant action where the
+    caller adds it) reaches as fast; with the number of episodes counted. None where the record's
+    test does not keep each episode's steps (``episode_steps``), or where every episode is one a
+    constant action reaches."""
+    if "episode_steps" not in test:
+        return None
+    jacobian, spun = spin_reached(test["episodes"], test["test_seed"], tuple(map(tuple, constants)), factor, env_id)
+    steps, successes = np.asarray(test["episode_steps"]), np.asarray(test["episode_successes"], dtype=bool)
+    counted = ~spun
+    if not counted.any():
+        return None
+    return float(np.mean((successes & (steps <= factor * jacobian))[counted])), int(counted.sum())
+
+
+def direct_reach_calibration(seeds: list[int], episodes: int, best: tuple[float, float], grid: int = 9,
+                             factors: tuple[float, ...] = (REACH_FACTOR, 2.0, 3.0)) -> pd.DataFrame:
+    """The direct reach of the reference policies on the test episodes of ``seeds``, under each time
+    factor, with the plain success rate beside: the Jacobian controller, the uniformly random
+    policy, the best constant action ``best``, every corner (these two excluded by construction),
+    and the best of a ``grid``² grid of constant actions (not excluded: what a constant action can
+    score on the measure)."""
+    from reacher.learning.policies import JacobianPolicy, RandomPolicy
+
+    constants = (*CORNERS, tuple(best))
+    values = np.linspace(-1.0, 1.0, grid)
+    named = {"Jacobian controller": lambda seed: JacobianPolicy(), "uniformly random": lambda seed: RandomPolicy(seed),
+             f"best constant action ({best[0]:.2f}, {best[1]:.2f})":
+                 lambda seed: ConstantPolicy(np.asarray(best, np.float32)),
+             **{f"corner ({a:+.0f}, {b:+.0f})": (lambda seed, a=a, b=b: ConstantPolicy(np.array([a, b], np.float32)))
+                for a, b in CORNERS}}
+    outcomes = {name: [episode_outcomes(make(seed), episodes, seed) for seed in seeds] for name, make in named.items()}
+    grid_outcomes = {(a, b): [episode_outcomes(ConstantPolicy(np.array([a, b], np.float32)), episodes, seed)
+                              for seed in seeds] for a in values for b in values}
+    rows = []
+    for factor in factors:
+        references = [spin_reached(episodes, seed, constants, factor) for seed in seeds]
+
+        def scored(results: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+            hits = sum(int((s & (n <= factor * jacobian))[~spun].sum())
+                       for (n, s), (jacobian, spun) in zip(results, references))
+            counted = sum(int((~spun).sum()) for _, spun in references)
+            return {"success rate": float(np.mean([s.mean() for _, s in results])), "direct reach": hits / counted,
+                    "episodes counted": counted, "episodes": episodes * len(seeds)}
+
+        rows += [{"factor": factor, "policy": name, **scored(results)} for name, results in outcomes.items()]
+        action, results = max(grid_outcomes.items(), key=lambda item: scored(item[1])["direct reach"])
+        rows.append({"factor": factor, **scored(results),
+                     "policy": f"best of {grid}² constant actions on it ({action[0]:+.2f}, {action[1]:+.2f})"})
+    return pd.DataFrame(rows)
+
+
+__all__ = ["CORNERS", "REACH_FACTOR", "Evaluation", "best_constant_action", "direct_reach", "direct_reach_calibration",
+           "episode_outcomes", "evaluate_policy", "matching_corner", "spin_reached"]
 
