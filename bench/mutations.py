@@ -101,12 +101,12 @@ class Mutation:
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation("planar-normaliser-small", "planar reward divided by (l1 + l2)·2° (the shoulder's share only)",
-             "reacher/envs/planar.py",
+             "reacher/envs/kinematics.py",
              (("MAX_DISTANCE_CHANGE: float = (LINK_LENGTHS[0] + 2 * LINK_LENGTHS[1]) * STEP_ANGLE",
                "MAX_DISTANCE_CHANGE: float = (LINK_LENGTHS[0] + LINK_LENGTHS[1]) * STEP_ANGLE"),),
              ("tests/test_planar_env.py",)),
     Mutation("planar-normaliser-large", "planar reward divided by 2·reach·2° (a bound that is never reached)",
-             "reacher/envs/planar.py",
+             "reacher/envs/kinematics.py",
              (("MAX_DISTANCE_CHANGE: float = (LINK_LENGTHS[0] + 2 * LINK_LENGTHS[1]) * STEP_ANGLE",
                "MAX_DISTANCE_CHANGE: float = 2 * REACH * STEP_ANGLE"),),
              ("tests/test_planar_env.py",)),
@@ -183,7 +183,7 @@ MUTATIONS: tuple[Mutation, ...] = (
              (("            if failed:\n", "            if False and failed:\n"),),
              ("tests/test_training.py::test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint",)),
     Mutation("record-scores-other-seed", "the runner tests a run on other seeds than the ones its record names",
-             "reacher/experiments.py",
+             "reacher/experiments/execution.py",
              (("episodes=config[\"test_episodes\"], seed=evaluation_seed(seed, test),",
                "episodes=config[\"test_episodes\"], seed=evaluation_seed(seed, test) + 1,"),),
              ("tests/test_experiments.py::test_a_records_scores_are_its_actors_on_its_test_seeds",)),
