@@ -49,3 +49,16 @@ def reference_policy_table(profile: Profile) -> tuple[pd.DataFrame, np.ndarray, 
         rows.append({"policy": name, "action": action, "episodes": result.episodes,
                      "success rate": result.success_rate, "mean steps": result.mean_steps})
     return pd.DataFrame(rows).merge(PROTOTYPE_REFERENCE_POLICIES, on="policy"), best, grid
+
+
+def dart_reference_table(profile: Profile) -> pd.DataFrame:
+    """The Dart reacher's references (the thesis reports none): the uniformly random policy and the
+    constant action (0.3, 0.1), ``profile.dart_reference_episodes`` episodes seeded from ``profile.seed``."""
+    rows = []
+    for name, policy in {"uniformly random": RandomPolicy(profile.seed),
+                         "constant (0.3, 0.1)": ConstantPolicy(np.array([0.3, 0.1]))}.items():
+        result = evaluate_policy(policy, "reacher/DartReacher-v0", episodes=profile.dart_reference_episodes, seed=profile.seed)
+        rows.append({"policy": name, "episodes": result.episodes, "success rate": result.success_rate,
+                     "mean steps": result.mean_steps})
+    return pd.DataFrame(rows)
+
