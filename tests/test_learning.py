@@ -44,9 +44,10 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   mean steps or more below the best corner (the process schedule's quick runs: 1 and 1 of 5).
   A test of one seed would pass or fail for ever by the seed's choice, and one of several seeds
   at 2–3 minutes each would still fail in about 2 of 5 runs of CI (distributed, 4 seeds: 0.8⁴)
-  or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the thesis' 1 600 000 steps the first full-profile run, distributed seed 0,
-  tested 172 mean steps against its best corner's 725: the budget at which they reliably beat
-  the corners lies between, at 15–25 minutes a run in lockstep, beyond CI.
+  or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the thesis' 1 600 000 steps the five distributed full-profile runs
+  tested 81–198 mean steps (seed 0's best corner: 725), and asynchronous seed 0 ended at a corner:
+  the budget at which they reliably beat the corners lies between, at 15–25 minutes a run in
+  lockstep, beyond CI.
 
 That each update moves the networks the right way, on its schedule, with a shared optimiser, is
 checked without chance in ``test_algorithm_parts`` and ``test_parallel_ddpg``.
