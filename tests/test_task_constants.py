@@ -91,8 +91,7 @@ def test_dart_dynamics_are_dart_envs_reacher2d():
     # the fingertip 0.21 from the shoulder, stretched out along x
     env.set_state((0.0, 0.0))
     assert np.linalg.norm(env.fingertip[:2]) == pytest.approx(0.21, abs=1e-6)
-    # one step is two time steps of 0.01 under a torque of 200·a: from rest, a full shoulder torque
-    # turns the shoulder forward by the amount two Euler steps of DART give, not more
+    # one step is two time steps of 0.01; a full shoulder torque from rest turns the shoulder forward
     env.set_state((0.0, 0.0))
     time_before = world.getTime()
     env.step(np.array([1.0, 0.0]))

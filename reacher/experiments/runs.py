@@ -21,11 +21,11 @@ class RunSpec:
     index: int
     seed: int
     config: dict = field(hash=False)
-    requires: tuple[RunSpec, ...] = field(default=(), hash=False)
-    """Runs whose records this one needs first (a DDPG run on a state model: its pretraining)."""
-    profile: str = field(default="quick", compare=False)
+    profile: str = field(compare=False)
     """The profile whose results folder holds its files (not part of its key: a profile names only
     where a run is kept, its protocol says what the run is)."""
+    requires: tuple[RunSpec, ...] = field(default=(), hash=False)
+    """Runs whose records this one needs first (a DDPG run on a state model: its pretraining)."""
 
     @property
     def key(self) -> str:
@@ -98,18 +98,18 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     if declared.teacher:  # run i learns the codes of the teacher's run i
         teachers = run_specs(declared.teacher, profile, device)
         return [RunSpec(declared, i, profile.seed + i,
-                        {**config, "teacher": {"experiment": t.experiment.name, "seed": t.seed, "key": t.key}}, (t,),
-                        profile.name)
+                        {**config, "teacher": {"experiment": t.experiment.name, "seed": t.seed, "key": t.key}},
+                        profile.name, (t,))
                 for i, t in zip(range(runs), teachers)]
     if not declared.representation:
-        return [RunSpec(declared, i, profile.seed + i, config, profile=profile.name) for i in range(runs)]
+        return [RunSpec(declared, i, profile.seed + i, config, profile.name) for i in range(runs)]
     # a run on a state model names its pretraining's key, so that a retrained model is a new run
     models = run_specs(declared.representation, profile, device)
     specs = []
     for i in range(runs):
         model = models[i // profile.hybrid_runs]
         link = {"experiment": model.experiment.name, "seed": model.seed, "key": model.key}
-        specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, (model,), profile.name))
+        specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, profile.name, (model,)))
     return specs
 
 

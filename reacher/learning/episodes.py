@@ -22,6 +22,6 @@ class Episode(NamedTuple):
     """The worker that played it (0 for the baseline)."""
 
 
-RECORD_COLUMNS = ["episode", "success", "return", "length", "step", "wall_time", "worker"]
+RECORD_COLUMNS = ["return" if name == "episode_return" else name for name in Episode._fields]
 """The columns of ``train(...).record`` and of a record's ``learning``: :class:`Episode`'s fields in
-order (``return`` for ``episode_return``)."""
+order, ``return`` for ``episode_return`` (the name committed records use)."""

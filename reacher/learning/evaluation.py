@@ -132,17 +132,25 @@ def episode_outcomes(policy: Policy, episodes: int, seed: int,
     return evaluation.lengths[order], evaluation.successes[order]
 
 
-@functools.lru_cache(maxsize=512)
+@functools.lru_cache(maxsize=1024)
+def reference_outcomes(episodes: int, seed: int, action: tuple[float, float] | None,
+                       env_id: str = "reacher/PlanarReacher-v0") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`episode_outcomes` of the Jacobian controller (``action`` None) or of a constant action,
+    computed once per test episode set (callers must not modify the arrays)."""
+    from reacher.learning.policies import JacobianPolicy
+
+    policy = JacobianPolicy() if action is None else ConstantPolicy(np.asarray(action, dtype=np.float32))
+    return episode_outcomes(policy, episodes, seed, env_id)
+
+
 def spin_reached(episodes: int, seed: int, constants: tuple[tuple[float, float], ...], factor: float = REACH_FACTOR,
                  env_id: str = "reacher/PlanarReacher-v0") -> tuple[np.ndarray, np.ndarray]:
     """For the test episodes ``seed``, ``seed + 1``, …: the Jacobian controller's steps on each, and
     which of them some constant action of ``constants`` reaches within ``factor`` times those steps."""
-    from reacher.learning.policies import JacobianPolicy
-
-    jacobian, _ = episode_outcomes(JacobianPolicy(), episodes, seed, env_id)
+    jacobian, _ = reference_outcomes(episodes, seed, None, env_id)
     reached = np.zeros(episodes, dtype=bool)
     for action in constants:
-        steps, successes = episode_outcomes(ConstantPolicy(np.asarray(action, dtype=np.float32)), episodes, seed, env_id)
+        steps, successes = reference_outcomes(episodes, seed, tuple(action), env_id)
         reached |= successes & (steps <= factor * jacobian)
     return jacobian, reached
 
@@ -172,26 +180,26 @@ def direct_reach_calibration(seeds: list[int], episodes: int, best: tuple[float,
     policy, the best constant action ``best``, every corner (these two excluded by construction),
     and the best of a ``grid``² grid of constant actions (not excluded: what a constant action can
     score on the measure)."""
-    from reacher.learning.policies import JacobianPolicy, RandomPolicy
+    from reacher.learning.policies import RandomPolicy
 
     constants = (*CORNERS, tuple(best))
     values = np.linspace(-1.0, 1.0, grid)
-    named = {"Jacobian controller": lambda seed: JacobianPolicy(), "uniformly random": lambda seed: RandomPolicy(seed),
-             f"best constant action ({best[0]:.2f}, {best[1]:.2f})":
-                 lambda seed: ConstantPolicy(np.asarray(best, np.float32)),
-             **{f"corner ({a:+.0f}, {b:+.0f})": (lambda seed, a=a, b=b: ConstantPolicy(np.array([a, b], np.float32)))
-                for a, b in CORNERS}}
-    outcomes = {name: [episode_outcomes(make(seed), episodes, seed) for seed in seeds] for name, make in named.items()}
-    grid_outcomes = {(a, b): [episode_outcomes(ConstantPolicy(np.array([a, b], np.float32)), episodes, seed)
-                              for seed in seeds] for a in values for b in values}
+    actions = {"Jacobian controller": None, "uniformly random": "random",
+               f"best constant action ({best[0]:.2f}, {best[1]:.2f})": tuple(best),
+               **{f"corner ({a:+.0f}, {b:+.0f})": (a, b) for a, b in CORNERS}}
+    outcomes = {name: [episode_outcomes(RandomPolicy(seed), episodes, seed) if action == "random"
+                       else reference_outcomes(episodes, seed, action) for seed in seeds]
+                for name, action in actions.items()}
+    grid_outcomes = {(a, b): [reference_outcomes(episodes, seed, (float(a), float(b))) for seed in seeds]
+                     for a in values for b in values}
     rows = []
     for factor in factors:
-        references = [spin_reached(episodes, seed, constants, factor) for seed in seeds]
+        spun_sets = [spin_reached(episodes, seed, constants, factor) for seed in seeds]
 
         def scored(results: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
             hits = sum(int((s & (n <= factor * jacobian))[~spun].sum())
-                       for (n, s), (jacobian, spun) in zip(results, references))
-            counted = sum(int((~spun).sum()) for _, spun in references)
+                       for (n, s), (jacobian, spun) in zip(results, spun_sets))
+            counted = sum(int((~spun).sum()) for _, spun in spun_sets)
             return {"success rate": float(np.mean([s.mean() for _, s in results])), "direct reach": hits / counted,
                     "episodes counted": counted, "episodes": episodes * len(seeds)}
 
@@ -203,5 +211,5 @@ def direct_reach_calibration(seeds: list[int], episodes: int, best: tuple[float,
 
 
 __all__ = ["CORNERS", "REACH_FACTOR", "Evaluation", "best_constant_action", "direct_reach", "direct_reach_calibration",
-           "episode_outcomes", "evaluate_policy", "matching_corner", "spin_reached"]
+           "episode_outcomes", "evaluate_policy", "matching_corner", "reference_outcomes", "spin_reached"]
 

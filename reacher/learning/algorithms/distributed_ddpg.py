@@ -103,5 +103,4 @@ class DistributedDDPG(ParallelDDPG):
     name = "DistributedDDPG"
     worker = staticmethod(distributed_ddpg_worker)
     lockstep = staticmethod(distributed_ddpg_lockstep)
-
     locked = True
