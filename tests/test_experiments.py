@@ -26,7 +26,8 @@ from reacher.learning.policies import RandomPolicy
 from reacher.learning.algorithms.diagnostics import policy_diagnostics
 from reacher.profiles import ADDED_HYPERPARAMETERS, Hyperparameters, get_profile
 from reacher.learning.training import evaluate_actor, train
-from reacher.reporting.tables import bootstrap_interval, score_summary
+from reacher.reporting.success import score_summary
+from reacher.reporting.tables import bootstrap_interval
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 SMOKE = get_profile("smoke")
@@ -219,7 +220,7 @@ def test_bootstrap_interval_and_score_summary():
     table = score_summary(scores, thesis.PHYSICAL_STATES, {"DDPG baseline": "3 runs"}).set_index("experiment")
     row = table.loc["DDPG baseline"]
     assert (row["n"], row["mean"], row["max"], row["min"], row["mean steps"]) == (3, 50.0, 80.0, 20.0, 600.0)
-    assert row["SD"] == pytest.approx(30.0) and row["CI95 low"] >= 20.0 and row["CI95 high"] <= 80.0
+    assert row["SD"] == pytest.approx(30.0) and (row["interval"], row["low"], row["high"]) == ("range (n < 5)", 20.0, 80.0)
     assert (row["thesis mean"], row["thesis SD"], row["protocol"]) == (49.40, 45.49, "3 runs")
     assert np.isnan(table.loc["Jacobian controller", "thesis mean"]) and table.loc["Jacobian controller", "SD"] == 0.0
 

@@ -139,7 +139,7 @@ def check_physical_states_numbers(tables):
 
     from reacher.experiments import EXPERIMENTS, run_specs
     from reacher.profiles import get_profile
-    from reacher.reporting.tables import bootstrap_interval
+    from reacher.reporting.success import interval
 
     smoke = get_profile("smoke")
     table = pd.read_csv(tables / "experimentsPhysicalStates.csv").set_index("experiment")
@@ -150,22 +150,29 @@ def check_physical_states_numbers(tables):
         specs = run_specs(name, smoke)
         assert table.loc[declared.label, "n"] == len(specs) * specs[0].config["tests"], name
         scores = raw.loc[raw["label"] == declared.label, "success_percent"].to_numpy()
-        low, high = bootstrap_interval(scores)
-        assert (table.loc[declared.label, "CI95 low"], table.loc[declared.label, "CI95 high"]) == pytest.approx((low, high))
+        kind, low, high = interval(scores)
+        assert table.loc[declared.label, "interval"] == kind
+        assert (table.loc[declared.label, "low"], table.loc[declared.label, "high"]) == pytest.approx((low, high))
         assert table.loc[declared.label, "mean"] == pytest.approx(scores.mean())
 
 
 def check_physical_states_table(csv):
-    """tab:experimentsPhysicalStates: every row with its spread and interval, the thesis' beside."""
+    """tab:experimentsPhysicalStates: every row with its spread, interval, protocol, corner runs and
+    verdict, the thesis' beside; the reference policies and the four corners as rows."""
     import pandas as pd
 
     table = pd.read_csv(csv).set_index("experiment")
     thesis_rows = ["inverse model", "DDPG baseline", "distributed DDPG", "asynchronous DDPG", "inverse model, Dart"]
     assert list(table.index[:5]) == thesis_rows
-    assert {"uniformly random policy", "best constant action", "Jacobian controller"} <= set(table.index)
-    assert (table["n"] >= 2).all() and table[["mean", "SD", "max", "min", "CI95 low", "CI95 high"]].notna().all().all()
+    corners = ["corner (+1, +1)", "corner (+1, -1)", "corner (-1, +1)", "corner (-1, -1)"]
+    assert list(table.index[5:]) == ["uniformly random policy", "best constant action", "Jacobian controller", *corners]
+    assert (table["n"] >= 2).all() and table[["mean", "SD", "max", "min", "low", "high"]].notna().all().all()
     assert ((table["min"] <= table["mean"]) & (table["mean"] <= table["max"])).all()
-    assert ((table["CI95 low"] <= table["mean"]) & (table["mean"] <= table["CI95 high"])).all()
+    assert ((table["low"] <= table["mean"]) & (table["mean"] <= table["high"])).all()
+    assert table["protocol"].str.len().gt(0).all() and table["verdict"].str.len().gt(0).all()
+    assert (table.loc[corners, "runs at a corner"] == "1 of 1").all() and (table.loc[corners, "direct reach"] == 0).all()
+    assert table.loc["Jacobian controller", "direct reach"] == 100 and table.loc["inverse model, Dart", "runs at a corner"] == "not checked"
+    assert table.loc["DDPG baseline", "thesis protocol"] == "15 runs × 1.6 M steps, 100 test episodes"
     assert table.loc["DDPG baseline", "thesis mean"] == 49.40 and table.loc["inverse model, Dart", "thesis mean"] == 99.00
     assert table.loc["Jacobian controller", "mean"] > table.loc["uniformly random policy", "mean"]
 
@@ -219,8 +226,13 @@ def check_hybrid_tables(tables):
 
     smoke = get_profile("smoke")
     hybrid = pd.read_csv(tables / "experimentsHybrid.csv").set_index("experiment")
+    assert len(hybrid) == 7 + 3 + 4 and (hybrid["verdict"] == "reference").sum() == 7  # the references and the corners
+    hybrid = hybrid[hybrid["verdict"] != "reference"]
     assert len(hybrid) == 7 and (hybrid["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
-    assert hybrid[["mean", "SD", "max", "min", "CI95 low", "CI95 high", "mean steps"]].notna().all().all()
+    assert hybrid[["mean", "SD", "max", "min", "low", "high", "mean steps"]].notna().all().all()
+    assert hybrid["protocol"].str.startswith(f"{smoke.pretrain_runs} pretraining of {smoke.pretrain_batches:,} batches").all()
+    assert hybrid["thesis protocol"].str.startswith("2 pretrainings of 100,000 batches").all()
+    assert hybrid["runs at a corner"].str.endswith(f" of {smoke.pretrain_runs * smoke.hybrid_runs}").all()
     assert hybrid.loc["autoencoder w. physical states, background no", "thesis max"] == 90
     assert hybrid.loc["internal model, background yes", "thesis mean"] == pytest.approx(302 / 6)
     raw = pd.read_csv(tables / "rawScoresHybrid.csv")
@@ -241,15 +253,15 @@ def check_pixel_tables(tables):
 
     smoke = get_profile("smoke")
     summary = pd.read_csv(tables / "experimentsPixels.csv").set_index("experiment")
-    references = ["uniformly random policy", "best constant action"]
-    assert list(summary.index[-2:]) == references and (summary.loc[references, "n"] == smoke.inverse_tests).all()
+    references = summary.index[summary["verdict"] == "reference"]
+    assert len(references) == 7 and (summary.loc[references, "n"] == smoke.inverse_tests).all()
     summary = summary.drop(references)
     assert len(summary) == 4 and (summary["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
     assert summary.loc["full autoencoder", "thesis max"] == 25
     assert summary.loc["full autoencoder", "thesis mean"] == pytest.approx(55 / 6)
     raw = pd.read_csv(tables / "rawScoresPixels.csv").set_index("experiment")
     assert raw.loc["full autoencoder", "thesis"] == "25, 12, 8, 5, 3, 2"
-    assert raw["ours"].str.count(",").eq(smoke.pretrain_runs * smoke.hybrid_runs - 1).all()
+    assert raw.filter(like="ours").iloc[:, 0].str.count(",").eq(smoke.pretrain_runs * smoke.hybrid_runs - 1).all()
     errors = pd.read_csv(tables / "pixelModelErrors.csv").set_index("model")
     assert len(errors) == 5 and errors.filter(like="probe").notna().all().all()
     for model, error, yardstick in [("full autoencoder", "reconstruction MSE", "mean frame's MSE"),
@@ -261,6 +273,8 @@ def check_pixel_tables(tables):
     endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment").drop(references)
     assert len(endtoend) == 4 and (endtoend["n"] == smoke.endtoend_runs).all()
     assert endtoend.loc["end-to-end asynchronous DDPG", "thesis mean"] == 87
+    assert endtoend.loc["end-to-end asynchronous DDPG", "thesis protocol"] == "1 run (steps not stated), 500 test episodes"
+    assert (endtoend["interval"] == "none (n = 1)").all() and endtoend["verdict"].str.startswith("one run, no interval").all()
     speed = pd.read_csv(tables / "pixelTrainingSpeed.csv")
     assert len(speed) == 7 and (speed["steps/s"] > 0).all()
     assert set(speed.query("observation == 'pixels'")["learner"]) == {"ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg"}

@@ -44,3 +44,67 @@ def test_wall_time_table_says_each_rows_cores_and_speed_up_over_the_baseline():
     assert table.loc["asynchronous DDPG", "cores used"] == 2 and table.loc["distributed DDPG", "cores used"] == 1
     assert table.loc["distributed DDPG", "schedule"] == "lockstep" and table.loc["asynchronous DDPG", "schedule"] == "processes"
     assert table.loc["asynchronous DDPG", "thesis speed-up"] == "> 5" and pd.isna(table.loc["asynchronous DDPG", "SD (s)"])
+
+
+def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
+    """The verdicts of the issue's cases: a corner's or the random policy's level outranks a
+    comparison with the thesis, one run has no interval, no run is no verdict."""
+    from reacher.reporting.success import verdict
+
+    random, corners = (8.0, 5.4, 10.8), [37.2, 20.4]
+
+    def row(n: int, mean: float, low: float, high: float, at_corner: int) -> dict:
+        return {"n": n, "mean": mean, "low": low, "high": high, "runs at a corner": f"{at_corner} of {n}"}
+
+    assert verdict(row(5, 38.4, 30.2, 47.2, 1), random, corners, 74.67) == "at a corner's level"
+    assert verdict(row(3, 11.7, 10.0, 13.0, 0), random, corners, 9.17) == "at the random policy's level"
+    assert verdict(row(5, 73.4, 53.8, 85.4, 1), random, corners, 49.4) == "above every corner's level; above the thesis'"
+    assert verdict(row(3, 60.0, 50.0, 70.0, 0), random, corners, 60.0) == (
+        "above every corner's level; the interval holds the thesis' mean")
+    assert verdict(row(3, 28.0, 25.0, 30.0, 0), random, corners, None) == "between the corners' levels"
+    assert verdict(row(3, 15.0, 14.0, 16.0, 0), random, corners, None) == "below every corner's level"
+    assert verdict(row(1, 35.0, float("nan"), float("nan"), 1), random, corners, 87.0) == (
+        "one run, no interval: its actor is a corner's constant action")
+    assert verdict(row(1, 60.0, float("nan"), float("nan"), 0), random, corners, 87.0) == (
+        "one run, no interval: above every corner's level; 60 % against the thesis' 87 %")
+    assert verdict(row(4, 37.0, 35.0, 39.0, 4), random, corners, 74.67) == "every run at a corner"
+    assert verdict({"n": 0}, random, corners, 50.0) == "no runs yet"
+
+
+def test_the_interval_is_named_for_what_it_is():
+    from reacher.reporting.success import interval
+
+    kind, low, high = interval(np.array([42.0]))
+    assert kind == "none (n = 1)" and np.isnan(low) and np.isnan(high)
+    assert interval(np.array([20.0, 50.0, 80.0])) == ("range (n < 5)", 20.0, 80.0)
+    kind, low, high = interval(np.array([20.0, 50.0, 80.0, 30.0, 70.0]))
+    assert kind == "bootstrap 95 %" and 20.0 < low < 50.0 < high < 80.0
+
+
+def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_is_not_recorded():
+    """Real planar episodes: a corner's constant action is found as that corner and reaches
+    directly nowhere, the Jacobian controller is no corner and reaches directly on every counted
+    episode, and a record without per-episode steps has no direct reach ("not recorded")."""
+    from reacher.learning.evaluation import episode_outcomes
+    from reacher.learning.policies import ConstantPolicy, JacobianPolicy
+    from reacher.reporting.success import NOT_RECORDED, marked_scores, raw_scores_table, score_summary
+
+    def run(label: str, policy, seed: int, keep_steps: bool = True) -> dict:
+        steps, successes = episode_outcomes(policy, 40, seed)
+        test = {"test": 0, "test_seed": seed, "episodes": 40, "success_rate": float(successes.mean()),
+                "mean_steps": float(steps.mean()), "mean_return": 0.0}
+        if keep_steps:
+            test |= {"episode_steps": steps.tolist(), "episode_successes": successes.tolist()}
+        return {"label": label, "run": seed, "seed": seed, "config": {"env_id": "reacher/PlanarReacher-v0"}, "tests": [test]}
+
+    records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0), run("spin", JacobianPolicy(), 1)],
+               "reach": [run("reach", JacobianPolicy(), 2)], "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}
+    scores = marked_scores(records)
+    assert list(scores["corner"]) == ["corner (+1, -1)", "", "", ""]
+    assert scores.loc[0, "direct reach"] == 0.0 and scores.loc[2, "direct reach"] == 100.0
+    table = score_summary(scores).set_index("experiment")
+    assert table.loc["spin", "runs at a corner"] == "1 of 2" and table.loc["reach", "runs at a corner"] == "0 of 1"
+    assert table.loc["reach", "direct reach"] == 100.0 and table.loc["old", "direct reach"] == NOT_RECORDED
+    assert table.loc["spin", "direct reach"] == pytest.approx(50.0)
+    raw = raw_scores_table(scores).set_index("experiment")
+    assert raw.iloc[0, 0].split(", ")[0].endswith("*") and not raw.iloc[0, 0].split(", ")[1].endswith("*")

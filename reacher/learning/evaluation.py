@@ -112,8 +112,8 @@ def matching_corner(test: dict[str, Any], env_id: str = "reacher/PlanarReacher-v
     same episodes, or None. A match means the tested actor acted as that corner in every episode
     (equal success and mean steps over hundreds of episodes do not happen otherwise)."""
     for corner in CORNERS:
-        evaluation = evaluate_policy(ConstantPolicy(corner), env_id, episodes=test["episodes"], seed=test["test_seed"])
-        if evaluation.success_rate == test["success_rate"] and np.isclose(evaluation.mean_steps, test["mean_steps"]):
+        steps, successes = reference_outcomes(test["episodes"], test["test_seed"], corner, env_id)
+        if successes.mean() == test["success_rate"] and np.isclose(steps.mean(), test["mean_steps"]):
             return corner
     return None
 

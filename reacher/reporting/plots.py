@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 import warnings
 from pathlib import Path
 
@@ -103,7 +104,8 @@ def success_curve(record: pd.DataFrame, grid: np.ndarray, window: int = 25) -> n
 
 def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int = 25, points: int = 200) -> Figure:
     """fig:episodesPhysicalstates: for each experiment, the mean over its runs of the share of
-    successful episodes over the last ``window``, with a band of ± one SD across runs."""
+    successful episodes over the last ``window``, with a band of ± one SD across runs (a single
+    run's curve alone, and the title says so)."""
     grid = np.linspace(0, steps, points)
     figure, ax = plt.subplots(figsize=(7, 4))
     for label, records in runs.items():
@@ -118,7 +120,9 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title("mean over runs, band ± 1 SD")
+    counts = {len(records) for records in runs.values() if records}
+    ax.set_title(("one run per curve, no band" if counts == {1} else "mean over runs, band ± 1 SD")
+                 + ": training episodes, with exploration noise (the test scores are the tables')", fontsize=9)
     ax.legend()
     figure.tight_layout()
     return figure
@@ -167,7 +171,7 @@ def state_predictions(frames: np.ndarray, true_states: np.ndarray, predicted: di
     """Held-out frames (columns) with the true arm and target (green) and each model's prediction
     drawn over them (one row per model, ``predicted``: label → (N, 4) states)."""
     rows, columns = len(predicted), len(frames)
-    figure, axes = plt.subplots(rows, columns, figsize=(1.9 * columns, 2.0 * rows + 0.4), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(1.9 * columns + 1.6, 2.0 * rows + 0.4), squeeze=False)
     for row, (label, states) in enumerate(predicted.items()):
         for column in range(columns):
             ax = axes[row, column]
@@ -178,8 +182,8 @@ def state_predictions(frames: np.ndarray, true_states: np.ndarray, predicted: di
             ax.set_ylim(-1, 1)
             ax.set_xticks([])
             ax.set_yticks([])
-            if column == 0:
-                ax.set_ylabel(label, fontsize=7)
+            if column == 0:  # wrapped and horizontal, so that long model names do not overlap
+                ax.set_ylabel(textwrap.fill(label, 22), fontsize=7, rotation=0, ha="right", va="center")
     axes[0, 0].legend(loc="lower left", fontsize=6, framealpha=0.6)
     figure.tight_layout()
     return figure
@@ -214,39 +218,60 @@ def reconstructions(frames: np.ndarray, mean_frame: np.ndarray, decoded: np.ndar
 
 
 def pretraining_losses(curves: dict[str, pd.DataFrame]) -> Figure:
-    """Each pretraining's losses against its batches (log scale), one panel per loss."""
+    """Each pretraining's losses against its batches (log scale), one panel per loss; a loss whose
+    curves lie orders of magnitude apart (a VAE's summed error beside mean squared errors) gets a
+    panel per scale. One colour per pretraining throughout, named in one legend below."""
+    colours = {label: f"C{i % 10}" for i, label in enumerate(curves)}
     losses = sorted({c for frame in curves.values() for c in frame.columns if c != "batch"})
-    figure, axes = plt.subplots(1, len(losses), figsize=(5.5 * len(losses), 3.6), squeeze=False)
-    for ax, loss in zip(axes[0], losses):
-        for label, frame in curves.items():
-            if loss in frame:
-                ax.plot(frame["batch"], frame[loss], label=label, lw=1)
+    panels = []
+    for loss in losses:
+        members = sorted(((label, frame) for label, frame in curves.items() if loss in frame),
+                         key=lambda member: float(np.nanmedian(member[1][loss])))
+        groups = [[members[0]]]
+        for member in members[1:]:
+            scale = float(np.nanmedian(groups[-1][0][1][loss]))
+            (groups.append([member]) if float(np.nanmedian(member[1][loss])) > 100 * scale else groups[-1].append(member))
+        panels += [(loss, group, len(groups) > 1) for group in groups]
+    figure, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.8), squeeze=False)
+    for ax, (loss, group, split) in zip(axes[0], panels):
+        for label, frame in group:
+            ax.plot(frame["batch"], frame[loss], label=label, lw=1, color=colours[label])
         ax.set_yscale("log")
         ax.set_xlabel("batch")
-        ax.set_title(f"{loss} loss")
-    axes[0, 0].legend(fontsize=7)
-    figure.tight_layout()
+        names = ", ".join(label for label, _ in group)
+        ax.set_title(f"{loss} loss" + (f"\n({names}: own scale)" if split else ""), fontsize=9)
+    handles = {label: plt.Line2D([], [], color=colour, lw=1.5) for label, colour in colours.items()}
+    figure.legend(handles.values(), handles.keys(), loc="lower center", ncol=min(3, len(handles)), fontsize=7,
+                  frameon=False)
+    figure.tight_layout(rect=(0, 0.06 * ((len(handles) + 2) // 3), 1, 1))
     return figure
 
 
 def thesis_comparison(table: pd.DataFrame) -> Figure:
     """For each thesis row (``reacher.reporting.appendix.comparison_table``), the thesis' mean (a cross) and
-    ours with its 95 % interval (a dot and a bar), one panel per section."""
+    ours with its interval (a dot and a bar; none for one run), one panel per section; beside each
+    row our n, the interval's kind, the runs at a corner and both budgets."""
     sections = list(dict.fromkeys(table["section"]))
-    heights = [max(1.5, 0.42 * (table["section"] == s).sum()) for s in sections]
-    figure, axes = plt.subplots(len(sections), 1, figsize=(8.5, sum(heights) + 0.8), squeeze=False,
+    heights = [max(1.5, 0.5 * (table["section"] == s).sum()) for s in sections]
+    figure, axes = plt.subplots(len(sections), 1, figsize=(13, sum(heights) + 0.8), squeeze=False,
                                 gridspec_kw={"height_ratios": heights})
     for ax, section in zip(axes[:, 0], sections):
         rows = table[table["section"] == section].reset_index(drop=True)
         y = np.arange(len(rows))[::-1]
         ax.scatter(rows["thesis mean"], y, marker="x", color="tab:gray", s=40, label="thesis (mean)", zorder=3)
-        ours = rows["n"] > 0
-        low = (rows["mean"] - rows["CI95 low"]).fillna(0).clip(lower=0)
-        high = (rows["CI95 high"] - rows["mean"]).fillna(0).clip(lower=0)
+        ours = (rows["n"] > 0).to_numpy()
+        low = (rows["mean"] - rows["low"]).fillna(0).clip(lower=0)
+        high = (rows["high"] - rows["mean"]).fillna(0).clip(lower=0)
         ax.errorbar(rows["mean"][ours], y[ours], xerr=[low[ours], high[ours]], fmt="o", color="tab:blue", capsize=3,
-                    label="ours (mean, 95 % interval)", zorder=4)
-        for yi in y[~ours.to_numpy()]:
-            ax.text(100, yi, "no runs yet", va="center", ha="right", fontsize=7, color="tab:red")
+                    label="ours (mean, interval: bootstrap 95 % from n = 5, range below)", zorder=4)
+        at_corner = ours & rows["verdict"].str.contains("corner's constant action|every run at a corner").to_numpy()
+        ax.scatter(rows["mean"][at_corner], y[at_corner], color="tab:red", s=40, zorder=5,
+                   label="ours, every run at a corner")
+        for yi, row in zip(y, rows.rename(columns=lambda c: c.replace(' ', '_')).itertuples()):
+            note = (f"n = {row.n} ({row.interval}); runs at a corner: {row.runs_at_a_corner}\n"
+                    if row.n > 0 else "no runs yet\n") + f"ours: {row.our_protocol}\nthesis: {row.thesis_protocol}"
+            ax.annotate(note, (1.01, yi), xycoords=("axes fraction", "data"), va="center", fontsize=5.5,
+                        color="tab:red" if row.n == 0 else "black", annotation_clip=False)
         ax.set_yticks(y)
         ax.set_yticklabels(rows["experiment"], fontsize=7)
         ax.set_xlim(-2, 102)
@@ -254,5 +279,5 @@ def thesis_comparison(table: pd.DataFrame) -> Figure:
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("test success (%)")
     axes[0, 0].legend(fontsize=7, loc="best")
-    figure.tight_layout()
+    figure.tight_layout(rect=(0, 0, 0.62, 1))
     return figure

@@ -48,31 +48,6 @@ def bootstrap_interval(values: np.ndarray | list[float], confidence: float = 0.9
     return float(low), float(high)
 
 
-def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
-                  protocols: dict[str, str] | None = None) -> pd.DataFrame:
-    """One row per experiment from its test scores (columns ``label``, ``success_rate``,
-    ``mean_steps``, one row per test): n, mean, SD (n − 1), max, min and the 95 % bootstrap
-    interval of the mean success in %, the mean steps to the target, our protocol, then the
-    thesis' numbers for the same row (matched on ``experiment`` = label) and its protocol."""
-    rows = []
-    for label, group in scores.groupby("label", sort=False):
-        success = 100.0 * group["success_rate"].to_numpy()
-        low, high = bootstrap_interval(success)
-        rows.append({"experiment": label, "n": len(success), "mean": success.mean(),
-                     "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
-                     "max": success.max(), "min": success.min(), "CI95 low": low, "CI95 high": high,
-                     "mean steps": group["mean_steps"].mean(),
-                     "protocol": (protocols or {}).get(label, "")})
-    table = pd.DataFrame(rows, columns=["experiment", "n", "mean", "SD", "max", "min", "CI95 low", "CI95 high",
-                                        "mean steps", "protocol"])
-    if thesis is not None:
-        renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
-        table = table.merge(renamed, on="experiment", how="left")
-        text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
-        table[text] = table[text].fillna("")
-    return table
-
-
 def diagnosed_runs(records: dict[str, list[dict]]) -> pd.DataFrame:
     """One row per DDPG run with its test score and the diagnostics of its actor and critic early
     in training and at its end (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`)."""
@@ -103,25 +78,6 @@ def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
         "at a corner at the end": grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
         "agreement early": grouped["early agreement"].mean(), "agreement at the end": grouped["agreement"].mean(),
     }).reset_index()
-
-
-def hybrid_summary(scores: pd.DataFrame, thesis_table: pd.DataFrame) -> pd.DataFrame:
-    """tab:experimentsHybrid: :func:`score_summary` of the runs on the state models (labels
-    "<experiment>, background <enabled>") beside the thesis' max and the mean, SD and min
-    computed from its raw scores (:func:`reacher.reporting.thesis.hybrid_thesis_table`)."""
-    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
-    return score_summary(scores, thesis[["experiment", "max", "mean", "SD", "min"]])
-
-
-def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = None) -> pd.DataFrame:
-    """One row per experiment: our raw scores (success in %, in run order), and the thesis' beside
-    them where ``thesis_table`` has the row (columns ``experiment``, ``background``, ``raw``)."""
-    ours = scores.groupby("label", sort=False)["success_rate"].apply(
-        lambda s: ", ".join(f"{100 * v:.0f}" for v in s)).rename("ours").reset_index().rename(columns={"label": "experiment"})
-    if thesis_table is None:
-        return ours
-    thesis = thesis_table.assign(experiment=thesis_table["experiment"] + ", background " + thesis_table["background"])
-    return ours.merge(thesis[["experiment", "raw"]].rename(columns={"raw": "thesis"}), on="experiment", how="left")
 
 
 def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:

@@ -50,13 +50,16 @@ thesis prints only their max in tab:experimentsHybrid."""
 
 def hybrid_thesis_table() -> pd.DataFrame:
     """tab:experimentsHybrid with the thesis' max and, computed from its six raw scores per row,
-    the mean, SD (n − 1) and min that it did not print."""
+    the mean, SD (n − 1) and min that it did not print; ``experiment`` is our row's label
+    ("<experiment>, background <enabled>"), ``protocol`` the thesis' (:data:`PRETRAINED_PROTOCOL`)."""
     rows = []
     for (experiment, background), raw in HYBRID_RAW_SCORES.items():
         scores = pd.Series(raw, dtype=float)
-        rows.append({"experiment": experiment, "background": background, "max": scores.max(), "mean": scores.mean(),
-                     "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))})
+        rows.append({"experiment": f"{experiment}, background {background}", "background": background,
+                     "max": scores.max(), "mean": scores.mean(), "SD": scores.std(ddof=1), "min": scores.min(),
+                     "raw": ", ".join(map(str, raw)), "protocol": PRETRAINED_PROTOCOL})
     return pd.DataFrame(rows)
+
 
 PUBLISHED_MUJOCO_REACHER = pd.DataFrame(
     [
@@ -80,11 +83,12 @@ episodes each) and the one end-to-end run of the asynchronous variant (500 test 
 
 def pixels_thesis_table() -> pd.DataFrame:
     """tab:rawScoresPixels' row (the full autoencoder) with its max and, computed from its raw
-    scores, the mean, SD (n − 1) and min."""
+    scores, the mean, SD (n − 1) and min, and the thesis' protocol."""
     raw = PIXELS_RAW_SCORES["full autoencoder"]
     scores = pd.Series(raw, dtype=float)
     return pd.DataFrame([{"experiment": "full autoencoder", "max": scores.max(), "mean": scores.mean(),
-                          "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw))}])
+                          "SD": scores.std(ddof=1), "min": scores.min(), "raw": ", ".join(map(str, raw)),
+                          "protocol": PRETRAINED_PROTOCOL}])
 
 
 PRETRAININGS = 2
@@ -99,8 +103,17 @@ ENDTOEND_TEST_EPISODES = 500
 """Thesis 6.3: test episodes of its one end-to-end run."""
 
 
+MEMORY_EPISODES = 1000
+"""Thesis 6.2 and 6.3: episodes of random actions in the memory a state model is pretrained on."""
+PRETRAINED_PROTOCOL = (f"{PRETRAININGS} pretrainings of {PRETRAINING_BATCHES:,} batches (memory of {MEMORY_EPISODES} "
+                       f"episodes) × {RL_RUNS_PER_MODEL} DDPG runs (steps not stated), {TEST_EPISODES} test episodes")
+"""The protocol of each row of thesis 6.2 and of 6.3's pretrained models, in our tables' words."""
+ENDTOEND_PROTOCOL = f"1 run (steps not stated), {ENDTOEND_TEST_EPISODES} test episodes"
+"""Thesis 6.3's end-to-end protocol."""
+
+
 def endtoend_thesis_table() -> pd.DataFrame:
     """Thesis 6.3's end-to-end row: the one asynchronous run's success in % (mean and max alike)."""
     (score,) = PIXELS_RAW_SCORES["end-to-end asynchronous DDPG"]
-    return pd.DataFrame([{"experiment": "end-to-end asynchronous DDPG", "mean": float(score), "max": float(score)}])
-
+    return pd.DataFrame([{"experiment": "end-to-end asynchronous DDPG", "mean": float(score), "max": float(score),
+                          "protocol": ENDTOEND_PROTOCOL}])

@@ -1,0 +1,231 @@
+"""Success-rate tables that say what each number is: each row's protocol beside the thesis', the
+reference policies and the corners of the action square as rows, how many runs end at a corner,
+the direct reach, an interval called what it is, and a verdict computed from these.
+
+One detector of corner runs everywhere (:func:`reacher.learning.evaluation.matching_corner`: the
+run scored exactly what a corner's constant action scores on the same test episodes), so it holds
+for actors on pixels as well as on states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from reacher.experiments import EXPERIMENTS, run_specs, scores_table
+from reacher.learning.evaluation import CORNERS, direct_reach, matching_corner, reference_outcomes
+from reacher.profiles import Profile
+from reacher.reporting.tables import bootstrap_interval
+
+PLANAR_DYNAMICS = ("reacher/PlanarReacher-v0", "reacher/EncodedPlanarReacher-v0", "reacher/PixelPlanarReacher-v0")
+"""The reachers whose arm moves as the planar reacher's: a constant action, which sees nothing, scores
+the same on their seeded episodes, so the planar corners and references are theirs too."""
+PLANAR = PLANAR_DYNAMICS[0]
+REFERENCES = ("reference_random", "reference_constant", "reference_jacobian")
+"""The reference policies' experiments, rows of every success table where their records exist."""
+RANDOM_LABEL = EXPERIMENTS["reference_random"].label
+NOT_RECORDED = "not recorded"
+"""The direct reach of a row whose records predate the per-episode steps it needs."""
+MARK = "*"
+"""Appended to a raw score that is a corner's constant action's."""
+
+
+def corner_label(corner: tuple[float, float]) -> str:
+    return f"corner ({corner[0]:+.0f}, {corner[1]:+.0f})"
+
+
+def our_protocol(name: str, profile: Profile, device: str = "cpu") -> str:
+    """Experiment ``name``'s protocol under ``profile`` in words: its pretraining where it observes
+    through a pretrained model, runs, steps, workers and their schedule, tests; an inverse model's
+    data and batches; a reference policy's tests."""
+    specs = run_specs(name, profile, device)
+    c, runs = specs[0].config, len(specs)
+    if "steps" in c:
+        workers = ""
+        if "workers" in c:
+            workers = f", {c['workers']} workers ({c['hyperparameters'].get('schedule', 'processes')})"
+        learning = f"{c['steps']:,} steps{workers}, {c['test_episodes']} test episodes"
+        if "representation" not in c:
+            return f"{runs} run{'s' * (runs > 1)} × {learning}"
+        pretrainings = run_specs(c["representation"]["experiment"], profile, device)
+        p = pretrainings[0].config
+        return (f"{len(pretrainings)} pretraining{'s' * (len(pretrainings) > 1)} of {p['batches']:,} batches (memory of "
+                f"{p['memory']['episodes']} episodes) × {runs // len(pretrainings)} DDPG runs of {learning}")
+    if "batches" in c:
+        return (f"{runs} model{'s' * (runs > 1)} × {c['tests']} tests × {c['test_episodes']} episodes; "
+                f"{c['data_episodes']} random episodes, {c['batches']:,} batches of {c['batch_size']}")
+    return f"{c['tests']} tests × {c['test_episodes']} episodes"
+
+
+def best_constant(references: dict[str, list[dict]]) -> tuple[float, float] | None:
+    """The best constant action of the reference records (None without them)."""
+    records = references.get("reference_constant") or []
+    return tuple(float(a) for a in records[0]["action"]) if records else None
+
+
+def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | None = None) -> pd.DataFrame:
+    """:func:`reacher.experiments.scores_table` with, per test, the corner whose constant action it
+    scored (``corner``: its label, ``""`` for none, None where not checked: a reacher other than the
+    planar dynamics) and its direct reach (``direct reach``, NaN where the record does not keep each
+    episode's steps; the corners and ``best`` are the constant actions it discounts)."""
+    scores = scores_table(records)
+    constants = CORNERS + ((best,) if best is not None else ())
+    corners, reach = [], []
+    for name, runs in records.items():
+        for record in runs:
+            planar = record["config"].get("env_id", PLANAR) in PLANAR_DYNAMICS
+            for test in record["tests"]:
+                corner = matching_corner(test) if planar else None
+                corners.append((corner_label(corner) if corner else "") if planar else None)
+                measured = direct_reach(test, constants) if planar else None
+                reach.append(100 * measured[0] if measured else float("nan"))
+    return scores.assign(corner=pd.Series(corners, index=scores.index, dtype=object),
+                         **{"direct reach": pd.Series(reach, index=scores.index, dtype=float)})
+
+
+def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
+    """:func:`marked_scores` of the reference policies, and the four corners as rows of their own,
+    played on the same test episodes as the uniformly random policy's record."""
+    best = best_constant(references)
+    scores = marked_scores(references, best)
+    random_runs = references.get("reference_random") or []
+    rows = []
+    for corner in CORNERS:
+        for record in random_runs:
+            for test in record["tests"]:
+                steps, successes = reference_outcomes(test["episodes"], test["test_seed"], corner)
+                outcome = {"episode_steps": steps.tolist(), "episode_successes": successes.tolist()}
+                reach = direct_reach({**test, **outcome}, CORNERS + ((best,) if best else ()))
+                rows.append({"experiment": "corner", "label": corner_label(corner), "run": 0, "seed": record["seed"],
+                             "test": test["test"], "test_seed": test["test_seed"], "episodes": test["episodes"],
+                             "success_rate": float(successes.mean()), "mean_steps": float(steps.mean()),
+                             "mean_return": float("nan"), "corner": corner_label(corner),
+                             "direct reach": 100 * reach[0] if reach else float("nan")})
+    return pd.concat([scores, pd.DataFrame(rows, columns=scores.columns)], ignore_index=True)
+
+
+def interval(success: np.ndarray) -> tuple[str, float, float]:
+    """The interval of a row's mean success, named for what it is: a 95 % bootstrap interval from
+    5 values on, the range [min, max] below (a bootstrap of 2–4 values is little more), none for 1."""
+    if len(success) >= 5:
+        return ("bootstrap 95 %", *bootstrap_interval(success))
+    if len(success) >= 2:
+        return "range (n < 5)", float(success.min()), float(success.max())
+    return "none (n = 1)", float("nan"), float("nan")
+
+
+def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
+                  protocols: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per label of ``scores`` (one row per test: ``label``, ``run``, ``success_rate``,
+    ``mean_steps``, and where :func:`marked_scores` made them ``corner`` and ``direct reach``): n
+    tests, success in % (mean, SD (n − 1), max, min, :func:`interval`), mean steps, the runs at a
+    corner, the direct reach in %, our protocol; then the thesis' numbers for the same row
+    (matched on ``experiment`` = label; its ``protocol`` as ``thesis protocol``)."""
+    rows = []
+    for label, group in scores.groupby("label", sort=False):
+        success = 100.0 * group["success_rate"].to_numpy()
+        kind, low, high = interval(success)
+        row = {"experiment": label, "n": len(success), "mean": success.mean(),
+               "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
+               "max": success.max(), "min": success.min(), "interval": kind, "low": low, "high": high,
+               "mean steps": group["mean_steps"].mean(), "runs at a corner": "", "direct reach": "",
+               "protocol": (protocols or {}).get(label, "")}
+        if "corner" in group:
+            if group["corner"].isna().any():
+                row["runs at a corner"] = "not checked"
+            else:  # a run is at a corner when every one of its tests is
+                at_corner = group.groupby("run")["corner"].agg(lambda c: (c != "").all())
+                row["runs at a corner"] = f"{int(at_corner.sum())} of {len(at_corner)}"
+            reach = group["direct reach"].dropna()
+            row["direct reach"] = (NOT_RECORDED if reach.empty else float(reach.mean()) if len(reach) == len(group)
+                                   else f"{reach.mean():.1f} ({len(reach)} of {len(group)} tests)")
+        rows.append(row)
+    table = pd.DataFrame(rows, columns=["experiment", "n", "mean", "SD", "max", "min", "interval", "low", "high",
+                                        "mean steps", "runs at a corner", "direct reach", "protocol"])
+    if thesis is not None:
+        renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
+        table = table.merge(renamed, on="experiment", how="left")
+        text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
+        table[text] = table[text].fillna("")
+    return table
+
+
+def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, corners: list[float],
+            thesis_mean: float | None = None) -> str:
+    """A row's verdict from its interval and the reference levels, in this order: every run at a
+    corner; at the random policy's level (its interval and the random policy's overlap); at a
+    corner's level (its interval holds a corner's success); then against the thesis' mean.
+    ``random``: the random policy's (mean, low, high); ``corners``: each corner's mean success."""
+    n = int(row["n"])
+    if n == 0:
+        return "no runs yet"
+    low, high = (row["low"], row["high"]) if n > 1 else (row["mean"], row["mean"])
+    single = "one run, no interval: " if n == 1 else ""
+    at_corner, _, of = str(row.get("runs at a corner", "")).partition(" of ")
+    if of and at_corner == of:
+        return single + ("its actor is a corner's constant action" if of == "1" else "every run at a corner")
+    if random is not None and low <= random[2] and random[1] <= high:
+        return single + "at the random policy's level"
+    if any(low <= level <= high for level in corners):
+        return single + "at a corner's level"
+    where = "" if not corners else ("above every corner's level" if low > max(corners) else
+                                    "below every corner's level" if high < min(corners) else "between the corners' levels")
+    if thesis_mean is None or pd.isna(thesis_mean):
+        return single + where
+    if n == 1:
+        against = f"{row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %"
+    elif low <= thesis_mean <= high:
+        against = "the interval holds the thesis' mean"
+    else:
+        against = "above the thesis'" if low > thesis_mean else "below the thesis'"
+    return single + (f"{where}; {against}" if where else against)
+
+
+def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` (from :func:`score_summary`, reference rows included) with a ``verdict`` column
+    judged against its own random policy's and corners' rows."""
+    rows = table.set_index("experiment")
+    random = (tuple(rows.loc[RANDOM_LABEL, ["mean", "low", "high"]]) if RANDOM_LABEL in rows.index else None)
+    corners = [rows.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in rows.index]
+    references = {RANDOM_LABEL, *map(corner_label, CORNERS), *(EXPERIMENTS[n].label for n in REFERENCES)}
+    return table.assign(verdict=[
+        "reference" if row["experiment"] in references
+        else verdict(row, random, corners, row.get("thesis mean")) for _, row in table.iterrows()])
+
+
+def success_table(records: dict[str, list[dict]], references: dict[str, list[dict]], profile: Profile,
+                  thesis: pd.DataFrame | None = None, device: str = "cpu") -> pd.DataFrame:
+    """A success-rate table: one row per label of ``records`` (experiment name → its runs) beside
+    the thesis' row (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference
+    policies of ``references`` and the four corners as rows, each with its protocol, corner runs,
+    direct reach and verdict (:func:`with_verdicts`)."""
+    protocols = {record["label"]: our_protocol(name, profile, device) for name, runs in records.items() for record in runs}
+    reference_protocol = {EXPERIMENTS[name].label: our_protocol(name, profile) for name in references}
+    if "reference_random" in references:
+        reference_protocol |= {corner_label(c): f"{reference_protocol[RANDOM_LABEL]} (the random policy's)"
+                               for c in CORNERS}
+    ours = score_summary(marked_scores(records, best_constant(references)), thesis, protocols)
+    levels = score_summary(reference_scores(references), protocols=reference_protocol)
+    return with_verdicts(pd.concat([ours, levels], ignore_index=True) if len(levels) else ours)
+
+
+def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per label of :func:`marked_scores`: our raw scores (success in %, in run order; a
+    corner's constant action's marked with :data:`MARK`), the runs at a corner, and the thesis' raw
+    scores beside where ``thesis_table`` has the row (columns ``experiment``, ``raw``)."""
+    def listed(group: pd.DataFrame) -> str:
+        return ", ".join(f"{100 * s:.0f}{MARK if c else ''}" for s, c in zip(group["success_rate"], group["corner"]))
+
+    rows = [{"experiment": label, f"ours ({MARK}: a corner's constant action)": listed(group),
+             "runs at a corner": score_summary(group)["runs at a corner"].iloc[0]}
+            for label, group in scores.groupby("label", sort=False)]
+    ours = pd.DataFrame(rows)
+    if thesis_table is None:
+        return ours
+    return ours.merge(thesis_table[["experiment", "raw"]].rename(columns={"raw": "thesis"}), on="experiment",
+                      how="left").fillna({"thesis": ""})
+
+
+__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_label", "interval",
+           "marked_scores", "our_protocol", "raw_scores_table", "reference_scores", "score_summary", "success_table",
+           "verdict", "with_verdicts"]
