@@ -64,7 +64,7 @@ def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
     assert verdict(row(3, 28.0, 25.0, 30.0, 0), random, corners, None) == "between the corners' levels"
     assert verdict(row(3, 15.0, 14.0, 16.0, 0), random, corners, None) == "below every corner's level"
     assert verdict(row(1, 35.0, float("nan"), float("nan"), 1), random, corners, 87.0) == (
-        "one run, no interval: its actor is a corner's constant action")
+        "one run, no interval: its actor is a corner's constant action (35 % against the thesis' 87 %)")
     assert verdict(row(1, 60.0, float("nan"), float("nan"), 0), random, corners, 87.0) == (
         "one run, no interval: above every corner's level; 60 % against the thesis' 87 %")
     assert verdict(row(4, 37.0, 35.0, 39.0, 4), random, corners, 74.67) == "every run at a corner"

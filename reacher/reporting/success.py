@@ -160,17 +160,19 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     if n == 0:
         return "no runs yet"
     low, high = (row["low"], row["high"]) if n > 1 else (row["mean"], row["mean"])
+    has_thesis = thesis_mean is not None and not pd.isna(thesis_mean)
     single = "one run, no interval: " if n == 1 else ""
+    beside = f" ({row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %)" if single and has_thesis else ""
     at_corner, _, of = str(row.get("runs at a corner", "")).partition(" of ")
     if of and at_corner == of:
-        return single + ("its actor is a corner's constant action" if of == "1" else "every run at a corner")
+        return single + ("its actor is a corner's constant action" if of == "1" else "every run at a corner") + beside
     if random is not None and low <= random[2] and random[1] <= high:
-        return single + "at the random policy's level"
+        return single + "at the random policy's level" + beside
     if any(low <= level <= high for level in corners):
-        return single + "at a corner's level"
+        return single + "at a corner's level" + beside
     where = "" if not corners else ("above every corner's level" if low > max(corners) else
                                     "below every corner's level" if high < min(corners) else "between the corners' levels")
-    if thesis_mean is None or pd.isna(thesis_mean):
+    if not has_thesis:
         return single + where
     if n == 1:
         against = f"{row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %"
