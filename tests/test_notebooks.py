@@ -170,8 +170,9 @@ def check_physical_states_table(csv):
     assert ((table["min"] <= table["mean"]) & (table["mean"] <= table["max"])).all()
     assert ((table["low"] <= table["mean"]) & (table["mean"] <= table["high"])).all()
     assert table["protocol"].str.len().gt(0).all() and table["verdict"].str.len().gt(0).all()
-    assert (table.loc[corners, "runs at a corner"] == "1 of 1").all() and (table.loc[corners, "direct reach"] == 0).all()
-    assert table.loc["Jacobian controller", "direct reach"] == 100 and table.loc["inverse model, Dart", "runs at a corner"] == "not checked"
+    reach = table["direct reach"]  # a number where the records keep each episode's steps, else "not recorded"
+    assert (table.loc[corners, "runs at a corner"] == "1 of 1").all() and (reach[corners].astype(float) == 0).all()
+    assert float(reach["Jacobian controller"]) == 100 and table.loc["inverse model, Dart", "runs at a corner"] == "not checked"
     assert table.loc["DDPG baseline", "thesis protocol"] == "15 runs × 1.6 M steps, 100 test episodes"
     assert table.loc["DDPG baseline", "thesis mean"] == 49.40 and table.loc["inverse model, Dart", "thesis mean"] == 99.00
     assert table.loc["Jacobian controller", "mean"] > table.loc["uniformly random policy", "mean"]

@@ -115,7 +115,7 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns before the first episodes
             mean, sd = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
-        (line,) = ax.plot(grid, mean, label=f"{label} ({len(records)} runs)")
+        (line,) = ax.plot(grid, mean, label=f"{label} ({len(records)} run{'s' * (len(records) != 1)})")
         ax.fill_between(grid, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color=line.get_color(), alpha=0.2)
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
