@@ -46,7 +46,7 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   at 2–3 minutes each would still fail in about 2 of 5 runs of CI (distributed, 4 seeds: 0.8⁴)
   or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the thesis' 1 600 000 steps (results/full/) the five distributed runs
   tested 81–198 mean steps (seed 0's best corner: 725), and of the five asynchronous runs three
-  reached (122, 149, 351 mean steps) and two did not (seed 0 a corner at 727, seed 3 at 665): even
+  reached (122, 149, 351 mean steps) and two ended at the corner (+1, +1) (seeds 0 and 3: 727 and 665): even
   at the thesis' budget one asynchronous seed in 2.5 fails such a bar, and the distributed
   variant's budget that reliably beats the corners lies between 200 000 and 1 600 000 steps, at
   15–30 minutes a run in lockstep on one core, beyond CI.
