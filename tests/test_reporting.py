@@ -108,3 +108,16 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
     assert table.loc["spin", "direct reach"] == pytest.approx(50.0)
     raw = raw_scores_table(scores).set_index("experiment")
     assert raw.iloc[0, 0].split(", ")[0].endswith("*") and not raw.iloc[0, 0].split(", ")[1].endswith("*")
+
+
+def test_a_declared_row_without_runs_says_so_and_a_partial_one_counts_its_runs():
+    from reacher.profiles import get_profile
+    from reacher.reporting import thesis
+    from reacher.reporting.success import our_protocol, success_table
+
+    smoke = get_profile("smoke")
+    table = success_table({"physical_ddpg": []}, {}, smoke, thesis.PHYSICAL_STATES).set_index("experiment")
+    row = table.loc["DDPG baseline"]
+    assert (row["n"], row["verdict"], row["thesis mean"]) == (0, "no runs yet", 49.40)
+    assert row["protocol"] == our_protocol("physical_ddpg", smoke) and row["protocol"].startswith(f"{smoke.physical_runs} runs ×")
+    assert our_protocol("physical_ddpg", smoke, done=1).startswith(f"1 of {smoke.physical_runs} runs done: ")

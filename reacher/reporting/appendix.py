@@ -57,7 +57,7 @@ def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.Da
         rows.append({"section": section, "experiment": label, "thesis mean": thesis_mean, **ours,
                      "verdict": verdict(ours, random, corners, thesis_mean),
                      "records": source.name if records else "",
-                     "our protocol": our_protocol(name, source) if name else "not declared yet",
+                     "our protocol": our_protocol(name, source, done=len(records)) if name else "not declared yet",
                      "thesis protocol": thesis_protocol})
     return pd.DataFrame(rows)
 

@@ -34,11 +34,13 @@ def corner_label(corner: tuple[float, float]) -> str:
     return f"corner ({corner[0]:+.0f}, {corner[1]:+.0f})"
 
 
-def our_protocol(name: str, profile: Profile, device: str = "cpu") -> str:
+def our_protocol(name: str, profile: Profile, device: str = "cpu", done: int | None = None) -> str:
     """Experiment ``name``'s protocol under ``profile`` in words: its pretraining where it observes
     through a pretrained model, runs, steps, workers and their schedule, tests; an inverse model's
-    data and batches; a reference policy's tests."""
+    data and batches; a reference policy's tests. ``done``: the runs that exist, said where fewer."""
     specs = run_specs(name, profile, device)
+    if done is not None and done < len(specs):
+        return f"{done} of {len(specs)} runs done: " + our_protocol(name, profile, device)
     c, runs = specs[0].config, len(specs)
     if "steps" in c:
         workers = ""
@@ -137,16 +139,23 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
                 at_corner = group.groupby("run")["corner"].agg(lambda c: (c != "").all())
                 row["runs at a corner"] = f"{int(at_corner.sum())} of {len(at_corner)}"
             reach = group["direct reach"].dropna()
-            row["direct reach"] = (NOT_RECORDED if reach.empty else float(reach.mean()) if len(reach) == len(group)
+            row["direct reach"] = (NOT_RECORDED if reach.empty else round(float(reach.mean()), 1) if len(reach) == len(group)
                                    else f"{reach.mean():.1f} ({len(reach)} of {len(group)} tests)")
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["experiment", "n", "mean", "SD", "max", "min", "interval", "low", "high",
-                                        "mean steps", "runs at a corner", "direct reach", "protocol"])
-    if thesis is not None:
-        renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
-        table = table.merge(renamed, on="experiment", how="left")
-        text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
-        table[text] = table[text].fillna("")
+    table = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+    return table if thesis is None else beside_thesis(table, thesis)
+
+
+SUMMARY_COLUMNS = ["experiment", "n", "mean", "SD", "max", "min", "interval", "low", "high", "mean steps",
+                   "runs at a corner", "direct reach", "protocol"]
+
+
+def beside_thesis(table: pd.DataFrame, thesis: pd.DataFrame) -> pd.DataFrame:
+    """``table`` with the thesis' numbers of the same rows (matched on ``experiment``) as ``thesis …`` columns."""
+    renamed = thesis.rename(columns={c: f"thesis {c}" for c in thesis.columns if c != "experiment"})
+    table = table.merge(renamed, on="experiment", how="left")
+    text = [c for c in renamed.columns if c != "experiment" and not pd.api.types.is_numeric_dtype(renamed[c])]
+    table[text] = table[text].fillna("")
     return table
 
 
@@ -197,16 +206,26 @@ def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
 
 def success_table(records: dict[str, list[dict]], references: dict[str, list[dict]], profile: Profile,
                   thesis: pd.DataFrame | None = None, device: str = "cpu") -> pd.DataFrame:
-    """A success-rate table: one row per label of ``records`` (experiment name → its runs) beside
-    the thesis' row (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference
+    """A success-rate table: one row per label of ``records`` (experiment name → its runs; a name
+    without runs yet is a row with n = 0 and the verdict "no runs yet") beside the thesis' row (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference
     policies of ``references`` and the four corners as rows, each with its protocol, corner runs,
     direct reach and verdict (:func:`with_verdicts`)."""
-    protocols = {record["label"]: our_protocol(name, profile, device) for name, runs in records.items() for record in runs}
+    protocols = {record["label"]: our_protocol(name, profile, device, len(runs)) for name, runs in records.items()
+                 for record in runs}
     reference_protocol = {EXPERIMENTS[name].label: our_protocol(name, profile) for name in references}
     if "reference_random" in references:
         reference_protocol |= {corner_label(c): f"{reference_protocol[RANDOM_LABEL]} (the random policy's)"
                                for c in CORNERS}
-    ours = score_summary(marked_scores(records, best_constant(references)), thesis, protocols)
+    ours = score_summary(marked_scores(records, best_constant(references)), protocols=protocols)
+    missing = [{"experiment": EXPERIMENTS[name].label, "n": 0, "protocol": our_protocol(name, profile, device)}
+               for name, runs in records.items() if not runs]  # a declared row without runs yet says so
+    if missing:
+        ours = pd.concat([ours, pd.DataFrame(missing, columns=SUMMARY_COLUMNS)], ignore_index=True).fillna(
+            {"runs at a corner": "", "direct reach": "", "interval": ""})
+        declared = list(dict.fromkeys(EXPERIMENTS[name].label for name in records))
+        ours = ours.set_index("experiment").loc[[l for l in declared if l in set(ours["experiment"])]
+                                                 + [l for l in ours["experiment"] if l not in declared]].reset_index()
+    ours = ours if thesis is None else beside_thesis(ours, thesis)
     levels = score_summary(reference_scores(references), protocols=reference_protocol)
     return with_verdicts(pd.concat([ours, levels], ignore_index=True) if len(levels) else ours)
 
