@@ -13,9 +13,8 @@ import pandas as pd
 from reacher.reporting import thesis
 from reacher.experiments import EXPERIMENTS, load_records
 from reacher.profiles import Profile
-from reacher.learning.evaluation import CORNERS
-from reacher.reporting.success import (RANDOM_LABEL, REFERENCES, best_constant, corner_label, marked_scores,
-                                       our_protocol, reference_scores, score_summary, verdict)
+from reacher.reporting.success import (REFERENCES, best_constant, marked_scores, our_protocol, reference_levels,
+                                       reference_scores, score_summary, verdict)
 
 THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
     # (section, thesis row, our experiment or None, the thesis' mean in %, the thesis' protocol)
@@ -41,9 +40,7 @@ def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.Da
     ``fallback``'s records where given (column ``records`` names the profile read)."""
     references = {name: load_records(name, profile) or (load_records(name, fallback) if fallback else [])
                   for name in REFERENCES}
-    levels = score_summary(reference_scores({n: r for n, r in references.items() if r})).set_index("experiment")
-    random = tuple(levels.loc[RANDOM_LABEL, ["mean", "low", "high"]]) if RANDOM_LABEL in levels.index else None
-    corners = [levels.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in levels.index]
+    random, corners = reference_levels(score_summary(reference_scores({n: r for n, r in references.items() if r})))
     best = best_constant(references)
     columns = ["n", "mean", "SD", "interval", "low", "high", "mean steps", "runs at a corner", "direct reach"]
     rows = []

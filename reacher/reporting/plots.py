@@ -15,6 +15,7 @@ from matplotlib.patches import Arc
 
 from reacher import paths
 from reacher.envs.kinematics import forward_kinematics
+from reacher.reporting.success import every_run_at_a_corner
 
 FIGURE_MESSAGE = "saved figure: "
 """Prefix of the line :func:`save_figure` prints; the notebook tests read it back."""
@@ -264,7 +265,7 @@ def thesis_comparison(table: pd.DataFrame) -> Figure:
         high = (rows["high"] - rows["mean"]).fillna(0).clip(lower=0)
         ax.errorbar(rows["mean"][ours], y[ours], xerr=[low[ours], high[ours]], fmt="o", color="tab:blue", capsize=3,
                     label="ours (mean, interval: bootstrap 95 % from n = 5, range below)", zorder=4)
-        at_corner = ours & rows["verdict"].str.contains("corner's constant action|every run at a corner").to_numpy()
+        at_corner = ours & rows["runs at a corner"].map(every_run_at_a_corner).to_numpy()
         ax.scatter(rows["mean"][at_corner], y[at_corner], color="tab:red", s=40, zorder=5,
                    label="ours, every run at a corner")
         for yi, row in zip(y, rows.rename(columns=lambda c: c.replace(' ', '_')).itertuples()):

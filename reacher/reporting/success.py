@@ -159,6 +159,19 @@ def beside_thesis(table: pd.DataFrame, thesis: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
+def every_run_at_a_corner(runs_at_a_corner: object) -> bool:
+    """Whether a row's ``runs at a corner`` ("k of n") counts every one of its runs."""
+    at_corner, _, of = str(runs_at_a_corner).partition(" of ")
+    return bool(of) and at_corner == of
+
+
+def reference_levels(table: pd.DataFrame) -> tuple[tuple[float, float, float] | None, list[float]]:
+    """The random policy's (mean, low, high) and each corner's mean success, from a table's reference rows."""
+    rows = table.set_index("experiment")
+    random = tuple(rows.loc[RANDOM_LABEL, ["mean", "low", "high"]]) if RANDOM_LABEL in rows.index else None
+    return random, [rows.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in rows.index]
+
+
 def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, corners: list[float],
             thesis_mean: float | None = None) -> str:
     """A row's verdict from its interval and the reference levels, in this order: every run at a
@@ -172,9 +185,8 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     has_thesis = thesis_mean is not None and not pd.isna(thesis_mean)
     single = "one run, no interval: " if n == 1 else ""
     beside = f" ({row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %)" if single and has_thesis else ""
-    at_corner, _, of = str(row.get("runs at a corner", "")).partition(" of ")
-    if of and at_corner == of:
-        return single + ("its actor is a corner's constant action" if of == "1" else "every run at a corner") + beside
+    if every_run_at_a_corner(row.get("runs at a corner", "")):
+        return single + ("its actor is a corner's constant action" if n == 1 else "every run at a corner") + beside
     if random is not None and low <= random[2] and random[1] <= high:
         return single + "at the random policy's level" + beside
     if any(low <= level <= high for level in corners):
@@ -195,9 +207,7 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
 def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` (from :func:`score_summary`, reference rows included) with a ``verdict`` column
     judged against its own random policy's and corners' rows."""
-    rows = table.set_index("experiment")
-    random = (tuple(rows.loc[RANDOM_LABEL, ["mean", "low", "high"]]) if RANDOM_LABEL in rows.index else None)
-    corners = [rows.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in rows.index]
+    random, corners = reference_levels(table)
     references = {RANDOM_LABEL, *map(corner_label, CORNERS), *(EXPERIMENTS[n].label for n in REFERENCES)}
     return table.assign(verdict=[
         "reference" if row["experiment"] in references
@@ -216,15 +226,12 @@ def success_table(records: dict[str, list[dict]], references: dict[str, list[dic
     if "reference_random" in references:
         reference_protocol |= {corner_label(c): f"{reference_protocol[RANDOM_LABEL]} (the random policy's)"
                                for c in CORNERS}
-    ours = score_summary(marked_scores(records, best_constant(references)), protocols=protocols)
-    missing = [{"experiment": EXPERIMENTS[name].label, "n": 0, "protocol": our_protocol(name, profile, device)}
-               for name, runs in records.items() if not runs]  # a declared row without runs yet says so
-    if missing:
-        ours = pd.concat([ours, pd.DataFrame(missing, columns=SUMMARY_COLUMNS)], ignore_index=True).fillna(
-            {"runs at a corner": "", "direct reach": "", "interval": ""})
-        declared = list(dict.fromkeys(EXPERIMENTS[name].label for name in records))
-        ours = ours.set_index("experiment").loc[[l for l in declared if l in set(ours["experiment"])]
-                                                 + [l for l in ours["experiment"] if l not in declared]].reset_index()
+    best = best_constant(references)
+    ours = pd.concat([score_summary(marked_scores({name: runs}, best), protocols=protocols) if runs else
+                      pd.DataFrame([{"experiment": EXPERIMENTS[name].label, "n": 0, "interval": "", "runs at a corner": "",
+                                     "direct reach": "", "protocol": our_protocol(name, profile, device)}],
+                                   columns=SUMMARY_COLUMNS)  # a declared row without runs yet says so
+                      for name, runs in records.items()], ignore_index=True)
     ours = ours if thesis is None else beside_thesis(ours, thesis)
     levels = score_summary(reference_scores(references), protocols=reference_protocol)
     return with_verdicts(pd.concat([ours, levels], ignore_index=True) if len(levels) else ours)
@@ -247,6 +254,6 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
                       how="left").fillna({"thesis": ""})
 
 
-__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_label", "interval",
-           "marked_scores", "our_protocol", "raw_scores_table", "reference_scores", "score_summary", "success_table",
-           "verdict", "with_verdicts"]
+__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_label", "every_run_at_a_corner",
+           "interval", "marked_scores", "our_protocol", "raw_scores_table", "reference_levels", "reference_scores",
+           "score_summary", "success_table", "verdict", "with_verdicts"]
