@@ -1,5 +1,6 @@
 """Training entry point: checkpoints, resumption after a kill, dead workers, bad input."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -11,8 +12,11 @@ import psutil
 import pytest
 import torch
 
+from reacher.learning.algorithms.async_ddpg import AsyncDDPG
+from reacher.learning.algorithms.workers import WorkerSetup, run_workers
 from reacher.learning.checkpoints import load_checkpoint
 from reacher.learning.training import train
+from reacher.profiles import Hyperparameters
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: many checkpoint chances
@@ -107,6 +111,25 @@ def test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint(
                     progress=False, device="cpu")
     assert resumed.record["step"].iloc[: len(kept["records"])].tolist() == [row[4] for row in kept["records"]]
     assert load_checkpoint(checkpoint)["step"] >= kept["step"] + 1000
+
+
+def die_holding_the_step_counter(rank: int, setup: WorkerSetup) -> None:
+    """A worker killed inside its count of T: it dies holding T's lock, and the other waits on it."""
+    with setup.counter.get_lock():
+        setup.counter.value += 1
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+@pytest.mark.timeout(120)  # before the parent read T without its lock, it waited here forever
+def test_a_worker_killed_holding_the_step_counter_is_reported_and_checkpointed(tmp_path):
+    """The race that a kill at a random moment hits now and then (a CI run hung on it), made certain:
+    the parent still reports the death and checkpoints the one step counted."""
+    agent = AsyncDDPG("reacher/PlanarReacher-v0", Hyperparameters(workers=2), device="cpu")
+    checkpoint = tmp_path / "locked.pt"
+    with pytest.raises(RuntimeError, match="died with exit code -9"):
+        run_workers(agent.name, die_holding_the_step_counter, agent.networks, agent.env_id, {}, agent.hp, 0,
+                    total_steps=1000, checkpoint=checkpoint, progress=False)
+    assert load_checkpoint(checkpoint)["step"] == 1
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -156,6 +156,13 @@ class WorkerContext:
                                  wall_time_offset + time.monotonic() - self.started, self.rank))
 
 
+def read_without_lock(value: Any) -> int:
+    """A shared ``multiprocessing.Value`` as the parent reads it: without its lock, which a worker
+    killed inside ``count_step`` holds forever (the parent would wait on it instead of reporting
+    the death). An aligned 64-bit read is atomic; the parent only shows and checkpoints it."""
+    return value.get_obj().value
+
+
 def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: str, env_kwargs: dict,
                 hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
                 locked: bool = False, checkpoint_every: float = 30.0) -> list[Episode]:
@@ -183,7 +190,8 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     def save() -> None:
         if checkpoint is not None:
             save_checkpoint(checkpoint, {"networks": networks.state_dict(), "records": records,
-                                         "step": min(counter.value, total_steps), "updates": updates.value,
+                                         "step": min(read_without_lock(counter), total_steps),
+                                         "updates": read_without_lock(updates),
                                          "wall_time": elapsed(),
                                          "hyperparameters": hp})
 
@@ -211,7 +219,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     try:
         while any(p.is_alive() for p in processes):
             drain(0.2)
-            bar.update(min(counter.value, total_steps) - bar.n)
+            bar.update(min(read_without_lock(counter), total_steps) - bar.n)
             if records:
                 bar.set_postfix(success=f"{np.mean([r[1] for r in records[-25:]]):.2f}")
             failed = [p for p in processes if p.exitcode not in (None, 0)]
