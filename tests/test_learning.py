@@ -57,7 +57,6 @@ checked without chance in ``test_algorithm_parts`` and ``test_parallel_ddpg``.
 
 import numpy as np
 import pytest
-import torch
 
 from reacher.learning.evaluation import Evaluation, best_constant_action, evaluate_policy
 from reacher.learning.policies import ConstantPolicy, RandomPolicy

@@ -60,7 +60,7 @@ def test_memory_holds_frames_states_actions_and_next_states_of_random_episodes(m
 def test_an_interrupted_memory_generation_leaves_nothing_that_reads_as_a_memory(tmp_path):
     spec = MemorySpec(episodes=400, heldout_episodes=1, seed=1)
     script = ("import sys; from pathlib import Path; from reacher.representations import MemorySpec, RandomActionMemory;"
-              f"RandomActionMemory.load_or_build(MemorySpec(episodes=400, heldout_episodes=1, seed=1), Path(sys.argv[1]), progress=False)")
+              "RandomActionMemory.load_or_build(MemorySpec(episodes=400, heldout_episodes=1, seed=1), Path(sys.argv[1]), progress=False)")
     build = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], start_new_session=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob("*.partial-*/frames.npy")) and time.monotonic() < deadline:
