@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
+from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
 from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
 
 
@@ -15,7 +16,12 @@ PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Re
 ENCODED = "reacher/EncodedPlanarReacher-v0"
 LEARNERS = tuple(ALGORITHMS)
 """The thesis' three DDPG variants, and beyond it the baseline with random-shift augmentation (6.3)."""
+SB3_LEARNERS = tuple(SB3_ALGORITHMS)
+"""Beyond the thesis: Stable-Baselines3's TD3 and SAC, trained by SB3 and tested as ours are."""
 
+
+BEYOND = "6.1, beyond the thesis"
+"""The section of the extension rows: ideas and algorithms that came after the thesis, on its task."""
 
 BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "physical": ("physical_runs", "physical_steps", "training_workers"),
@@ -36,7 +42,8 @@ class Experiment:
     """Its row in the table (the thesis' wording where it has a row)."""
     method: str
     """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, ``"pretrain"`` (a
-    state model of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side), or a
+    state model of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side),
+    ``"sb3_td3"`` or ``"sb3_sac"`` (Stable-Baselines3's, beyond the thesis), or a
     reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
     env_id: str = PLANAR
     thesis_section: str = "6.1"
@@ -71,6 +78,11 @@ class Experiment:
                 protocol["runs"] = runs * profile.pretrain_runs
                 protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
             return protocol
+        if self.method in SB3_LEARNERS:
+            runs, steps, _ = (getattr(profile, field) for field in BUDGETS[self.budget])
+            return {"runs": runs, "steps": steps, "tests": 1, "test_episodes": profile.test_episodes,
+                    "max_episode_steps": get_hyperparameters().max_episode_steps if self.env_id == PLANAR else None,
+                    "settings": SB3_SETTINGS[self.method]}
         if self.method == "pretrain":
             model = dict(self.state_model)
             env = model.pop("env", "planar")
@@ -122,6 +134,19 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                "5.3, external check"),
     Experiment("mujoco_reacher_ddpg", "DDPG baseline, MuJoCo Reacher-v5", "ddpg", MUJOCO, "5.3, external check",
                budget="mujoco"),
+    Experiment("mujoco_reacher_sb3_td3", "TD3 (Stable-Baselines3), MuJoCo Reacher-v5", "sb3_td3", MUJOCO,
+               "5.3, external check", budget="mujoco"),
+    # beyond the thesis (notebook 04): what lifts the parallel variants' starved critics, and today's algorithms
+    Experiment("beyond_distributed_ddpg_replay", "distributed DDPG with replay", "distributed_ddpg",
+               thesis_section=BEYOND, hyperparameters=(("schedule", "lockstep"), ("worker_replay", 100_000))),
+    Experiment("beyond_async_ddpg_replay", "asynchronous DDPG with replay", "async_ddpg",
+               thesis_section=BEYOND, hyperparameters=(("schedule", "lockstep"), ("worker_replay", 100_000))),
+    Experiment("beyond_ddpg_inverting", "DDPG baseline with inverting gradients", "ddpg",
+               thesis_section=BEYOND, hyperparameters=(("actor_output", "inverting"),)),
+    Experiment("beyond_async_ddpg_inverting", "asynchronous DDPG with inverting gradients", "async_ddpg",
+               thesis_section=BEYOND, hyperparameters=(("schedule", "lockstep"), ("actor_output", "inverting"))),
+    Experiment("beyond_sb3_td3", "TD3 (Stable-Baselines3)", "sb3_td3", thesis_section=BEYOND),
+    Experiment("beyond_sb3_sac", "SAC (Stable-Baselines3)", "sb3_sac", thesis_section=BEYOND),
 ]}
 
 STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {

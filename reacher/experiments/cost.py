@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from reacher.experiments.catalogue import EXPERIMENTS, LEARNERS, PLANAR
+from reacher.experiments.catalogue import EXPERIMENTS, LEARNERS, PLANAR, SB3_LEARNERS
 from reacher.experiments.records import load_records
 from reacher.experiments.runs import run_specs
 from reacher.profiles import Profile, get_profile
 
 
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
-                                     "6.1, schedules": "04",
+                                     "6.1, schedules": "04", "6.1, beyond the thesis": "04",
                                      "6.2, pretraining": "05", "6.2": "05", "6.3, pretraining": "06", "6.3": "06"}
 """The notebook that shows each thesis section's experiments."""
 
@@ -46,7 +46,7 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
             else:
                 note = ", process schedule: an upper bound for lockstep"
         records = load_records(source, measured)
-        steps = declared.method in (*LEARNERS, "sb3_comparison")
+        steps = declared.method in (*LEARNERS, *SB3_LEARNERS, "sb3_comparison")
         unit = {"pretrain": "batch", "inverse_model": "batch"}.get(declared.method, "step" if steps else "run")
         field = {"step": "steps", "batch": "batches"}.get(unit)
         config = specs[0].config

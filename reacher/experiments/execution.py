@@ -14,7 +14,7 @@ import numpy as np
 
 from reacher import paths
 from reacher.paths import write_atomic
-from reacher.experiments.catalogue import LEARNERS, PLANAR
+from reacher.experiments.catalogue import LEARNERS, PLANAR, SB3_LEARNERS
 from reacher.experiments.runs import RunSpec, evaluation_seed
 from reacher.profiles import StateModelConfig
 
@@ -71,6 +71,15 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
         learning = result.record.to_dict(orient="list")
         extra["training_wall_time"] = result.wall_time
         policy = ActorPolicy(result.actor)
+    elif method in SB3_LEARNERS:
+        from reacher.learning.sb3_baseline import train_sb3
+
+        model, record, extra["training_wall_time"] = train_sb3(method, env_id, config["steps"], seed, spec.checkpoint(),
+                                                               False, config["device"], config["max_episode_steps"])
+        learning = record.to_dict(orient="list")
+
+        def policy(observation):  # its deterministic actions, on the environment's scale
+            return model.predict(observation, deterministic=True)[0]
     elif method == "inverse_model":
         from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 
@@ -90,7 +99,7 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
         policy = JacobianPolicy()
     else:
         raise ValueError(f"unknown method {method!r} in run {spec}; expected one of "
-                         f"{[*LEARNERS, 'inverse_model', 'random', 'constant', 'jacobian']}")
+                         f"{[*LEARNERS, *SB3_LEARNERS, 'inverse_model', 'random', 'constant', 'jacobian']}")
     tests = []
     for test in range(config["tests"]):
         evaluation = evaluate_policy(policy, env_id, episodes=config["test_episodes"], seed=evaluation_seed(seed, test),

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from reacher import paths
-from reacher.experiments.catalogue import EXPERIMENTS, Experiment
+from reacher.experiments.catalogue import EXPERIMENTS, SB3_LEARNERS, Experiment
 from reacher.learning.algorithms import ALGORITHMS
 from reacher.profiles import Profile, get_hyperparameters
 
@@ -69,11 +69,11 @@ class RunSpec:
 
 def devices_for(method: str, hyperparameters: dict) -> tuple[str, ...]:
     """The device types a run of ``method`` can use: a DDPG variant's, as its class says; a model
-    trained by gradient (an inverse model, a pretraining) any; the reference policies and the SB3
-    check none but the CPU."""
+    trained by gradient (an inverse model, a pretraining, SB3's TD3 and SAC) any; the reference
+    policies and the SB3 check none but the CPU."""
     if method in ALGORITHMS:
         return ALGORITHMS[method].devices_for(get_hyperparameters(**hyperparameters))
-    return ("cpu", "cuda") if method in ("inverse_model", "pretrain") else ("cpu",)
+    return ("cpu", "cuda") if method in ("inverse_model", "pretrain", *SB3_LEARNERS) else ("cpu",)
 
 
 def experiment(name: str | Experiment) -> Experiment:

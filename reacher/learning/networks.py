@@ -1,6 +1,7 @@
 """Actor and critic of docs/design.md §3 (Lillicrap et al. 2015, whose structure the thesis reused).
 
-Actor: state → 400 → 300 → action (ReLU; tanh out, or linear: ``Hyperparameters.actor_output``). Critic: state → 400, the action joins at the
+Actor: state → 400 → 300 → action (ReLU; tanh out, linear, or linear with inverting gradients:
+``Hyperparameters.actor_output``). Critic: state → 400, the action joins at the
 300-unit layer, → 1. Hidden layers keep PyTorch's default initialisation, which is Lillicrap's
 U(±1/√fan_in); the final layers are drawn from U(±3·10⁻³). Sizes come from
 :class:`reacher.profiles.Hyperparameters`.
@@ -54,9 +55,30 @@ class ConvFront(nn.Module):
         return features[0] if single else features
 
 
+class InvertingGradients(torch.autograd.Function):
+    """Hausknecht & Stone 2016's bounded action gradients, for the action space [-1, 1]: the
+    identity forward; backward, the gradient of each action component is scaled by the room left
+    towards the bound that a descent step moves it to, (1 − a)/2 upwards and (a + 1)/2 downwards.
+    It vanishes at the bound and changes sign beyond it, so the actor is pushed back inside
+    instead of being squashed by a tanh whose gradient vanishes there."""
+
+    @staticmethod
+    def forward(ctx: Any, action: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(action)
+        return action.clone()
+
+    @staticmethod
+    def backward(ctx: Any, gradient: torch.Tensor) -> torch.Tensor:
+        (action,) = ctx.saved_tensors
+        # a descent step moves the action by −gradient: upwards where the gradient is negative
+        room = torch.where(gradient < 0, 1.0 - action, action + 1.0) * 0.5
+        return gradient * room
+
+
 class Actor(nn.Module):
     """μ(s): states (N, state_dim) → actions (N, action_dim), in [-1, 1] with ``output="tanh"``;
-    with ``"linear"`` unbounded, and the environment clips them (keras-rl's Pendulum example).
+    with ``"linear"`` unbounded, and the environment clips them (keras-rl's Pendulum example);
+    with ``"inverting"`` linear, its gradients bounded by :class:`InvertingGradients`.
     With ``front`` (a :class:`ConvFront`) the states are frames, and ``state_dim`` is ignored."""
 
     def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300), output: str = "tanh",
@@ -64,7 +86,7 @@ class Actor(nn.Module):
         super().__init__()
         if output not in CHOICES["actor_output"]:
             raise ValueError(f"actor output={output!r}; expected one of {CHOICES['actor_output']}")
-        self.squash = output == "tanh"
+        self.output_kind = output
         self.front = front
         layers: list[nn.Module] = []
         width = front.features if front is not None else state_dim
@@ -78,7 +100,9 @@ class Actor(nn.Module):
         if self.front is not None:
             state = self.front(state)
         action = self.output(self.body(state))
-        return torch.tanh(action) if self.squash else action
+        if self.output_kind == "tanh":
+            return torch.tanh(action)
+        return InvertingGradients.apply(action) if self.output_kind == "inverting" else action
 
 
 class Critic(nn.Module):

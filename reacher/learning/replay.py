@@ -1,5 +1,6 @@
 """The replay memory of the DDPG baseline: a ring buffer of transitions in one tensor, or, for
-frames (thesis 6.3, end to end), in uint8 tensors of frames beside one of the rest."""
+frames (thesis 6.3, end to end), in uint8 tensors of frames beside one of the rest; and the
+memory of a parallel worker with replay (beyond the thesis), which keeps n-step returns."""
 
 from __future__ import annotations
 
@@ -46,6 +47,26 @@ class ReplayBuffer:
     def load_state_dict(self, state: dict) -> None:
         self.size, self.position = state["size"], state["position"]
         self.rows[: self.size] = state["rows"].to(self.device)
+
+
+class ReturnReplayBuffer(ReplayBuffer):
+    """A parallel worker's own memory (``Hyperparameters.worker_replay``): rows (s_i, a_i, G_i, s_b, c_i)
+    whose target, computed when the row is drawn, is G_i + c_i Q⁻(s_b, μ⁻(s_b)). For the distributed
+    variant's one-step targets G_i = r_{i+1}, s_b = s_{i+1} and c_i = γ; for the asynchronous
+    variant's n-step returns G_i sums the discounted rewards up to the bootstrap state s_b = s_t
+    and c_i = γ^(t−i). c_i = 0 where s_b is terminal. (:class:`ReplayBuffer`'s last column
+    holds c_i instead of the terminal flag.)"""
+
+    def add(self, state, action, discounted_rewards: float, bootstrap_state, continuation: float) -> None:
+        super().add(state, action, discounted_rewards, bootstrap_state, continuation)  # type: ignore[arg-type]
+
+    def sample_targets(self, batch_size: int, actor_target: torch.nn.Module,
+                       critic_target: torch.nn.Module) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(states, actions, targets G + c Q⁻(s_b, μ⁻(s_b))) of ``batch_size`` random rows."""
+        states, actions, rewards, bootstrap_states, continuations = self.sample(batch_size)
+        with torch.no_grad():
+            targets = rewards + continuations * critic_target(bootstrap_states, actor_target(bootstrap_states))
+        return states, actions, targets
 
 
 class FrameReplayBuffer:

@@ -1,8 +1,16 @@
-"""Stable-Baselines3's DDPG with the thesis' settings: the external yardstick for our baseline."""
+"""Stable-Baselines3's DDPG with the thesis' settings: the external yardstick for our baseline;
+and, beyond the thesis, SB3's TD3 and SAC on its reacher (:func:`train_sb3`)."""
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
+import gymnasium as gym
 import numpy as np
+from tqdm.auto import tqdm
+
+from reacher.learning.episodes import Episode
 
 from reacher.profiles import Hyperparameters
 from reacher.registry import make_env
@@ -70,3 +78,107 @@ def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = PENDULUM
                           ("Stable-Baselines3", sb3_test.mean_return, sb3_test.returns.std())],
                          columns=["implementation", "test return (mean)", "test return (SD)"])
     return curves, tests
+
+
+# Beyond the thesis: today's standard algorithms on its reacher, as Stable-Baselines3 ships them
+
+SB3_ALGORITHMS: dict[str, str] = {"sb3_td3": "TD3", "sb3_sac": "SAC"}
+"""Method name → Stable-Baselines3 class: TD3 (Fujimoto et al. 2018) and SAC (Haarnoja et al. 2018)."""
+SB3_NETWORKS = [400, 300]
+"""Actor and critic hidden layers: our DDPG's (Lillicrap's; SB3's TD3 default too, SAC's is 256-256)."""
+SB3_SETTINGS: dict[str, str] = {
+    "sb3_td3": "SB3 2.x defaults (lr 1e-3, batch 256, buffer 1 M, 100 random steps, τ 0.005, γ 0.99, policy delay 2, "
+               "target noise 0.2) with the TD3 paper's exploration noise N(0, 0.1) (SB3's default is none); 400-300",
+    "sb3_sac": "SB3 2.x defaults (lr 3e-4, batch 256, buffer 1 M, 100 random steps, τ 0.005, γ 0.99, entropy "
+               "coefficient learned); 400-300 (SB3's default is 256-256)",
+}
+"""What each one runs with, as its table row states it."""
+SB3_CHUNK_STEPS = 10_000
+"""Steps between checkpoints of an SB3 training (model and replay memory, a few MB)."""
+
+
+class EpisodeLog(gym.Wrapper):
+    """Records every finished episode as an :class:`reacher.learning.episodes.Episode` (success is
+    a terminal step: the reachers terminate at the target only), counting steps from ``step``."""
+
+    def __init__(self, env: gym.Env, records: list, step: int = 0, wall_time: float = 0.0) -> None:
+        super().__init__(env)
+        self.records, self.step_count, self.episode_return, self.length = records, step, 0.0, 0
+        self.started = time.monotonic() - wall_time
+
+    def reset(self, **kwargs):
+        self.episode_return, self.length = 0.0, 0  # an episode cut by a resumption is not recorded
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self.step_count, self.length, self.episode_return = self.step_count + 1, self.length + 1, self.episode_return + float(reward)
+        if terminated or truncated:
+            self.records.append(Episode(len(self.records), bool(terminated), self.episode_return, self.length,
+                                        self.step_count, self.elapsed(), 0))
+        return observation, reward, terminated, truncated, info
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.started
+
+
+def sb3_model(method: str, env: gym.Env, seed: int, device: str):
+    """A fresh Stable-Baselines3 TD3 or SAC (``method``: a key of :data:`SB3_ALGORITHMS`) on ``env``
+    with :data:`SB3_SETTINGS`."""
+    import stable_baselines3
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    if method not in SB3_ALGORITHMS:
+        raise ValueError(f"unknown Stable-Baselines3 method {method!r}; expected one of {sorted(SB3_ALGORITHMS)}")
+    kwargs = {}
+    if method == "sb3_td3":
+        size = env.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(size), 0.1 * np.ones(size))
+    cls = getattr(stable_baselines3, SB3_ALGORITHMS[method])
+    return cls("MlpPolicy", env, seed=seed, device=device, verbose=0, policy_kwargs={"net_arch": list(SB3_NETWORKS)},
+               **kwargs)
+
+
+def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: Path | None = None,
+              progress: bool = True, device: str = "cpu", max_episode_steps: int | None = None,
+              checkpoint_every_steps: int = SB3_CHUNK_STEPS):
+    """Train SB3's TD3 or SAC for ``steps`` environment steps, checkpointing every
+    ``checkpoint_every_steps`` (model, replay memory, record); a later call with the same
+    ``checkpoint`` goes on from it (the episode it cut starts anew; the run is seeded but not
+    reproducible across a resumption). Returns (the model, the learning record as
+    ``train(...).record`` has it, the training's wall time)."""
+    import io
+
+    import pandas as pd
+
+    from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+    from reacher.learning.episodes import RECORD_COLUMNS
+
+    if not (isinstance(steps, int) and steps > 0):
+        raise ValueError(f"steps={steps!r}; expected a positive int")
+    saved = load_checkpoint(checkpoint)
+    records: list = [] if saved is None else [Episode(*row) for row in saved["records"]]
+    env = EpisodeLog(make_env(env_id, max_episode_steps), records, *(() if saved is None else (saved["step"], saved["wall_time"])))
+    model = sb3_model(method, env, seed, device)
+    if saved is not None:
+        if (saved["method"], saved["env_id"]) != (method, env_id):
+            raise ValueError(f"the checkpoint {checkpoint} was written by {saved['method']} on {saved['env_id']}, "
+                             f"not {method} on {env_id}")
+        model = type(model).load(io.BytesIO(saved["model"]), env=env, device=device)
+        model.load_replay_buffer(io.BytesIO(saved["replay"]))
+    bar = tqdm(total=steps, initial=min(model.num_timesteps, steps), desc=SB3_ALGORITHMS[method], unit="step",
+               disable=not progress)
+    try:
+        while model.num_timesteps < steps:
+            model.learn(min(checkpoint_every_steps, steps - model.num_timesteps), reset_num_timesteps=False)
+            bar.update(min(model.num_timesteps, steps) - bar.n)
+            if checkpoint is not None:
+                model_bytes, replay_bytes = io.BytesIO(), io.BytesIO()
+                model.save(model_bytes)
+                model.save_replay_buffer(replay_bytes)
+                save_checkpoint(checkpoint, {"method": method, "env_id": env_id, "model": model_bytes.getvalue(),
+                                             "replay": replay_bytes.getvalue(), "records": [list(r) for r in records],
+                                             "step": env.step_count, "wall_time": env.elapsed()})
+    finally:
+        bar.close()
+    return model, pd.DataFrame(records, columns=RECORD_COLUMNS), env.elapsed()

@@ -51,7 +51,9 @@ class Hyperparameters:
     actor_hidden: tuple[int, ...] = (400, 300)
     critic_hidden: tuple[int, ...] = (400, 300)
     actor_output: str = "tanh"
-    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips). The thesis
+    """The actor's last activation: ``"tanh"`` or ``"linear"`` (the environment clips), or, beyond
+    the thesis, ``"inverting"``: linear, with Hausknecht & Stone's inverting gradients at the action
+    bounds (:class:`reacher.learning.networks.InvertingGradients`). The thesis
     never says "tanh"; keras-rl's DDPG example with Lillicrap's 400-300 networks ends in tanh, its
     Pendulum example (16-unit networks) is linear. Measured (ablation, distributed DDPG): linear
     with the unclipped action stored 0.35 / 705, tanh 0.35 / 708; a linear actor leaves the
@@ -84,6 +86,12 @@ class Hyperparameters:
     of them in one process, their environments stepped as one batch and their updates made one
     after another in rank order (one fixed, reproducible interleaving of the listings, on CPU or
     CUDA; :mod:`reacher.learning.algorithms.lockstep`)."""
+    worker_replay: int = 0
+    """Beyond the thesis (Popov et al. 2017's replay for asynchronous DDPG): the transitions each
+    parallel worker keeps in a replay memory of its own; 0, the listings, keeps none. With a memory,
+    each update (still every ``update_every`` steps) learns from ``update_every × batch_size``
+    transitions drawn from it, so that sample-gradients per environment step equal the baseline's,
+    and their targets come from the target networks when drawn. Lockstep schedule only."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -135,7 +143,7 @@ class PixelNetworkConfig:
 
 CHOICES: dict[str, tuple[str, ...]] = {
     "ou_reset": ("zero", "random"),
-    "actor_output": ("tanh", "linear"),
+    "actor_output": ("tanh", "linear", "inverting"),
     "stored_action": ("clipped", "unclipped"),
     "schedule": ("processes", "lockstep"),
 }
@@ -167,10 +175,11 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "actor_delay_steps": "ours (keras-rl's nb_steps_warmup_actor); measured (notebook 04, ablation)",
     "exploration_scales": "ours (A3C's per-thread exploration)",
     "schedule": "ours (the thesis ran threads; processes here, or one lockstep process)",
+    "worker_replay": "beyond the thesis (Popov et al. 2017); off: the thesis' listings",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
-ADDED_HYPERPARAMETERS: tuple[str, ...] = ("schedule",)
+ADDED_HYPERPARAMETERS: tuple[str, ...] = ("schedule", "worker_replay")
 """Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
 hashes every hyperparameter; these leave the hash while they hold their default, so that adding
 a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""

@@ -108,9 +108,27 @@ def async_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
+def replay_returns(worker, workers: LockstepWorkers, shared: SharedNetworks, rewards: torch.Tensor,
+                   hp: Hyperparameters) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Beyond the thesis (``hp.worker_replay``): the buffer's n-step transitions into the worker's
+    replay memory, each with its discounted rewards up to s_{t+1} and its discount γ^(t+1−i) to it
+    (0 where s_{t+1} is terminal); then ``update_every × batch_size`` of them drawn, their returns
+    bootstrapped from the shared target networks now."""
+    partial = n_step_returns(rewards, 0.0, hp.gamma)
+    n = len(worker.buffer)
+    for i, (state, stored, _) in enumerate(worker.buffer):
+        worker.memory.add(state, stored, float(partial[i]), worker.next_state,
+                          0.0 if worker.terminal else hp.gamma ** (n - i))
+    return workers.replayed(worker, shared.actor_target, shared.critic_target)
+
+
 def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hyperparameters) -> None:
     """lst:asyncDDPGHogwild with the workers in lockstep (:mod:`reacher.learning.algorithms.lockstep`): all
-    act at once, each with its own copy θ'_μ, then each takes its turn in rank order."""
+    act at once, each with its own copy θ'_μ, then each takes its turn in rank order.
+
+    With ``hp.worker_replay`` (beyond the thesis) each worker keeps its n-step transitions in a
+    replay memory of its own and updates on ``update_every × batch_size`` drawn from it
+    (:func:`replay_returns`) instead of on its buffer."""
     def act(states: torch.Tensor) -> torch.Tensor:  # μ(s_t; θ'_μ) of each worker's own copy
         return torch.stack([worker.copies[0](states[worker.rank]) for worker in workers.workers])
 
@@ -128,6 +146,8 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
                     bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
                 states, actions, rewards = workers.tensors(worker)
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
+                if worker.memory is not None:  # (beyond the thesis: the returns kept, 5 × 32 replayed instead)
+                    states, actions, returns = replay_returns(worker, workers, shared, rewards, hp)
                 hogwild_update(actor, critic, shared, states, actions, returns, hp, workers.actor_learns())
                 workers.count_update()
                 worker.buffer.clear()                                           # empty buffer

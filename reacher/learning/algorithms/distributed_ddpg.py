@@ -77,7 +77,11 @@ def distributed_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
 
 def distributed_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hyperparameters) -> None:
     """lst:asyncDDPG with the workers in lockstep (:mod:`reacher.learning.algorithms.lockstep`): all act and
-    store R_t at once, then each takes its turn in rank order, which is the lock's order."""
+    store R_t at once, then each takes its turn in rank order, which is the lock's order.
+
+    With ``hp.worker_replay`` (beyond the thesis) each worker also keeps its transitions in a
+    replay memory of its own and updates on ``update_every × batch_size`` drawn from it, their
+    R_t computed from the target networks when drawn, instead of on its buffer."""
     actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
     while not workers.done():                                                  # while T < T_max do
         if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
@@ -88,8 +92,12 @@ def distributed_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, 
             round_.targets = round_.rewards + hp.gamma * np.where(round_.terminals, 0.0, bootstrap)
         for worker in workers.turns():                                         # each worker, in rank order
             worker.buffer.append((worker.state, worker.stored, worker.target))  # store (s_t, a_t, R_t)
+            if worker.memory is not None:  # (beyond the thesis: and into its replay memory, R_t drawn later)
+                worker.memory.add(worker.state, worker.stored, worker.reward, worker.next_state,
+                                  0.0 if worker.terminal else hp.gamma)
             if worker.t % hp.update_every == 0 or worker.terminal:
-                states, actions, returns = workers.tensors(worker)
+                states, actions, returns = workers.tensors(worker) if worker.memory is None else \
+                    workers.replayed(worker, actor_target, critic_target)   # (or 5 × 32 replayed (s, a, R))
                 locked_update(shared, states, actions, returns, hp, workers.actor_learns())  # critic, actor, targets
                 workers.count_update()
                 worker.buffer.clear()                                          # empty buffer

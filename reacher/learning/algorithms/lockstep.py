@@ -38,6 +38,7 @@ from tqdm.auto import tqdm
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
+from reacher.learning.replay import ReturnReplayBuffer
 from reacher.profiles import Hyperparameters
 from reacher.registry import make_vec_env, register_environments
 
@@ -57,7 +58,8 @@ def make_batched_env(env_id: str, num_envs: int, env_kwargs: dict, hp: Hyperpara
 @dataclass
 class Worker:
     """One worker of the lockstep schedule: its ε and 𝒩, its episode so far, its buffer, its copies
-    θ′ (the asynchronous variant's), and the transition of its current turn."""
+    θ′ (the asynchronous variant's), its replay memory (with ``worker_replay``), and the
+    transition of its current turn."""
 
     rank: int
     epsilon: float
@@ -66,6 +68,7 @@ class Worker:
     episode_return: float = 0.0
     buffer: list = field(default_factory=list)
     copies: tuple[nn.Module, nn.Module] | None = None
+    memory: ReturnReplayBuffer | None = None
     # this turn's transition (s_t, a_t, r_{t+1}, s_{t+1}); ``target`` is R_t where the variant stores it
     state: Any = None
     stored: Any = None
@@ -120,6 +123,14 @@ class LockstepWorkers:
             worker.noise.reset()
             if copies_of is not None:  # θ'_μ, θ'_Q
                 worker.copies = (copy.deepcopy(copies_of.actor), copy.deepcopy(copies_of.critic))
+        if hp.worker_replay:
+            space = self.env.single_observation_space
+            if len(space.shape) != 1:
+                raise ValueError(f"worker_replay={hp.worker_replay} keeps state vectors; the observations of "
+                                 f"{env_id!r} are of shape {space.shape} (use worker_replay=0 on frames)")
+            for worker in self.workers:
+                generator = torch.Generator(device=device).manual_seed(seed * 1000 + worker.rank)
+                worker.memory = ReturnReplayBuffer(hp.worker_replay, space.shape[0], action_dim, device, generator)
         self.T, self.updates, self.total_steps = 0, 0, 0
         self.round: Round | None = None
         self.records: list[Episode] = []
@@ -148,6 +159,12 @@ class LockstepWorkers:
         """``worker``'s buffer as one float32 tensor per column, on the device."""
         return tuple(torch.as_tensor(np.array(column), dtype=torch.float32, device=self.device)
                      for column in zip(*worker.buffer))
+
+    def replayed(self, worker: Worker, actor_target: nn.Module,
+                 critic_target: nn.Module) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(states, actions, targets) of ``update_every × batch_size`` transitions drawn from
+        ``worker``'s replay memory, the targets from the target networks now."""
+        return worker.memory.sample_targets(self.hp.update_every * self.hp.batch_size, actor_target, critic_target)
 
     def observations(self, states: np.ndarray) -> torch.Tensor:
         """Observations as the networks take them (frames stay uint8: the conv front scales them)."""
@@ -201,7 +218,9 @@ class LockstepWorkers:
     def state_dict(self) -> dict[str, Any]:
         workers = [{"t": w.t, "episode_return": w.episode_return, "buffer": list(w.buffer),
                     "noise": (w.noise.state.copy(), w.noise.rng.bit_generator.state),
-                    "copies": None if w.copies is None else [copy.deepcopy(m.state_dict()) for m in w.copies]}
+                    "copies": None if w.copies is None else [copy.deepcopy(m.state_dict()) for m in w.copies],
+                    "memory": None if w.memory is None else {**w.memory.state_dict(),
+                                                             "generator": w.memory.generator.get_state()}}
                    for w in self.workers]
         return {"env": self.env.state_dict(), "states": self.states, "workers": workers, "T": self.T,
                 "updates": self.updates, "round": None if self.round is None else vars(copy.copy(self.round)),
@@ -216,6 +235,9 @@ class LockstepWorkers:
             if saved["copies"] is not None:
                 for module, module_state in zip(worker.copies, saved["copies"], strict=True):
                     module.load_state_dict(module_state)
+            if saved.get("memory") is not None:
+                worker.memory.load_state_dict(saved["memory"])
+                worker.memory.generator.set_state(saved["memory"]["generator"])
         self.T, self.updates = state["T"], state["updates"]
         self.round = None if state["round"] is None else Round(**state["round"])
         self.records, self.wall_time = state["records"], state["wall_time"]

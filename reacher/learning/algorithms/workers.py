@@ -278,6 +278,9 @@ class ParallelDDPG:
             raise ValueError(f"device={device!r}: the {self.name} worker processes update shared CPU memory, as the "
                              f"thesis' did (it ran reinforcement learning on CPUs only); use device='cpu', or "
                              f"schedule='lockstep', whose one process runs on any device")
+        if hyperparameters.worker_replay and hyperparameters.schedule != "lockstep":
+            raise ValueError(f"worker_replay={hyperparameters.worker_replay} is built for schedule='lockstep', not "
+                             f"{hyperparameters.schedule!r}")
         self.env_id, self.hp, self.seed, self.env_kwargs = env_id, hyperparameters, seed, env_kwargs or {}
         self.device = torch.device(device)
         env = make_env(env_id, hyperparameters.max_episode_steps, **self.env_kwargs)
