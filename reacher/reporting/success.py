@@ -47,6 +47,8 @@ def our_protocol(name: str, profile: Profile, device: str = "cpu", done: int | N
         if "workers" in c:
             workers = f", {c['workers']} workers ({c['hyperparameters'].get('schedule', 'processes')})"
         learning = f"{c['steps']:,} steps{workers}, {c['test_episodes']} test episodes"
+        if "settings" in c:  # an algorithm of Stable-Baselines3's: its settings
+            learning += f"; {c['settings']}"
         if "representation" not in c:
             return f"{runs} run{'s' * (runs > 1)} × {learning}"
         pretrainings = run_specs(c["representation"]["experiment"], profile, device)
@@ -214,6 +216,28 @@ def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
         else verdict(row, random, corners, row.get("thesis mean")) for _, row in table.iterrows()])
 
 
+def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
+    """``table`` (from :func:`success_table`, the best constant action's row included) with a
+    ``reaches`` column: "reaches" where a row's mean steps are below the best constant action's
+    and none of its runs is at a corner (a closed-loop reach, which neither a spinning arm nor a
+    fixed action passes), else which of the two it misses."""
+    rows = table.set_index("experiment")
+    best = rows.loc[EXPERIMENTS["reference_constant"].label, "mean steps"]
+
+    def reaches(row: pd.Series) -> str:
+        if row["verdict"] == "reference":
+            return "reference"
+        if row["n"] == 0:
+            return "no runs yet"
+        at_corner, _, _ = str(row["runs at a corner"]).partition(" of ")
+        misses = ([f"{row['runs at a corner']} runs at a corner"] if at_corner not in ("0", "") else []) + \
+                 ([f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}"]
+                  if row["mean steps"] >= best else [])
+        return "does not reach: " + "; ".join(misses) if misses else "reaches"
+
+    return table.assign(reaches=[reaches(row) for _, row in table.iterrows()])
+
+
 def success_table(records: dict[str, list[dict]], references: dict[str, list[dict]], profile: Profile,
                   thesis: pd.DataFrame | None = None, device: str = "cpu") -> pd.DataFrame:
     """A success-rate table: one row per label of ``records`` (experiment name → its runs; a name
@@ -255,5 +279,5 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
 
 
 __all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_label", "every_run_at_a_corner",
-           "interval", "marked_scores", "our_protocol", "raw_scores_table", "reference_levels", "reference_scores",
+           "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels", "reference_scores",
            "score_summary", "success_table", "verdict", "with_verdicts"]
