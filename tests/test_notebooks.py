@@ -40,15 +40,55 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         check_hyperparameter_table(tables / "hyperparameters.csv")
         check_pendulum_table(tables / "pendulumCheck.csv")
         check_schedule_throughput(tables / "scheduleThroughput.csv")
+        check_mujoco_table(tables / "mujocoReacherCheck.csv")
     if path.stem == "04_physical_states":
         check_physical_states_numbers(tables)
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
         check_ablation_table(tmp_path / "results" / "smoke" / "tables" / "ablationCornerPolicies.csv")
         check_schedule_comparison(tables / "scheduleComparison.csv")
+        check_beyond_table(tables / "beyondThesisPhysicalStates.csv")
     if path.stem == "05_pretraining":
         check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
     if path.stem == "06_pixels":
         check_pixel_tables(tmp_path / "results" / "smoke" / "tables")
+
+
+def check_beyond_table(csv):
+    """Notebook 04's extension rows: each beyond-the-thesis experiment a row with its runs, marked as
+    beyond the thesis, beside the thesis' algorithms; 'reaches' exactly where the mean steps are
+    below the best constant action's and no run is at a corner."""
+    import pandas as pd
+
+    from reacher.experiments import EXPERIMENTS
+    from reacher.profiles import get_profile
+
+    table = pd.read_csv(csv, keep_default_na=False).set_index("experiment")
+    extensions = [e.label for e in EXPERIMENTS.values() if e.thesis_section == "6.1, beyond the thesis"]
+    assert len(extensions) == 6 and set(extensions) <= set(table.index)
+    assert (table.loc[extensions, "beyond the thesis"] == "yes").all()
+    assert (table.loc[extensions, "n"] == get_profile("smoke").physical_runs).all()
+    assert table.loc["DDPG baseline", "beyond the thesis"] == "no"
+    best = float(table.loc[EXPERIMENTS["reference_constant"].label, "mean steps"])
+    for label in extensions:
+        row = table.loc[label]
+        expected = float(row["mean steps"]) < best and str(row["runs at a corner"]).startswith("0 of")
+        assert (row["reaches"] == "reaches") == expected, (label, row["reaches"])
+
+
+def check_mujoco_table(csv):
+    """The MuJoCo check: our DDPG and SB3's TD3 with the profile's runs, beside the random policy
+    and the published returns; every return of a 50-step episode is negative and finite."""
+    import pandas as pd
+
+    from reacher.profiles import get_profile
+
+    table = pd.read_csv(csv)
+    runs = get_profile("smoke").mujoco_runs
+    sources = table["source"].tolist()
+    for source in ("our DDPG baseline", "TD3 (Stable-Baselines3)"):
+        assert any(s.startswith(f"{source} ({runs} run") for s in sources), (source, sources)
+    assert "uniformly random policy" in sources and "TD3 (Fujimoto et al. 2018)" in sources
+    assert table["return"].between(-200, 0).all()
 
 
 def check_environment_tables(tables):
