@@ -18,7 +18,7 @@ import copy
 import numpy as np
 import torch
 
-from reacher.learning.algorithms.lockstep import LockstepWorkers
+from reacher.learning.algorithms.lockstep import LockstepWorkers, Worker
 from reacher.learning.algorithms.workers import ParallelDDPG, SharedNetworks, WorkerContext, WorkerSetup
 from reacher.learning.networks import Actor, Critic, copy_parameters, soft_update
 from reacher.profiles import Hyperparameters
@@ -108,7 +108,7 @@ def async_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
             worker.report(terminal, episode_return, t, step, wall_time)
 
 
-def replay_returns(worker, workers: LockstepWorkers, shared: SharedNetworks, rewards: torch.Tensor,
+def replay_returns(worker: Worker, workers: LockstepWorkers, shared: SharedNetworks, rewards: torch.Tensor,
                    hp: Hyperparameters) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Beyond the thesis (``hp.worker_replay``): the buffer's n-step transitions into the worker's
     replay memory, each with its discounted rewards up to s_{t+1} and its discount γ^(t+1−i) to it

@@ -14,9 +14,10 @@ the updates the others made since (the staleness stays), but no two updates run 
 torn and lost writes of truly concurrent updates do not happen.
 
 Everything lives on ``device`` (CPU or CUDA); the arms are stepped in numpy. A checkpoint, written
-between rounds, or between turns on Ctrl-C (which waits for the turn in progress), holds the networks, the optimisers,
-every worker's copies, buffer, noise and episode, the arms with their generators and the round in
-progress: a resumed run goes on exactly as if it had not stopped.
+between rounds, or between turns on Ctrl-C (which waits for the turn in progress), holds the
+networks, the optimisers, every worker's copies, buffer, replay memory (``worker_replay``), noise
+and episode, the arms with their generators and the round in progress: a resumed run goes on
+exactly as if it had not stopped.
 """
 
 from __future__ import annotations
