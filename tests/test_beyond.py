@@ -10,6 +10,7 @@ from reacher.learning.networks import Actor, Critic, InvertingGradients
 from reacher.learning.replay import ReturnReplayBuffer
 from reacher.learning.sb3_baseline import train_sb3
 from reacher.learning.training import train
+from reacher.reporting.success import reach_verdicts
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 COLUMNS = ["episode", "success", "return", "length", "step", "worker"]
@@ -104,10 +105,28 @@ def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method
     resumed, longer, _ = train_sb3(method, "reacher/PlanarReacher-v0", 900, checkpoint=tmp_path / "run.pt",
                                    progress=False, max_episode_steps=100, checkpoint_every_steps=300)
     assert resumed.num_timesteps == 900 and resumed.replay_buffer.size() == 900
+    assert (resumed.action_noise is not None) == (method == "sb3_td3")  # TD3's N(0, 0.1) comes back with it
     assert longer.iloc[:len(record)].equals(record) and 600 < longer["step"].iloc[len(record)] <= 700
     assert load_checkpoint(tmp_path / "run.pt")["step"] == 900
     with pytest.raises(ValueError, match=f"written by {method} on reacher/PlanarReacher-v0, not {method} on Pendulum-v1"):
         train_sb3(method, "Pendulum-v1", 1200, checkpoint=tmp_path / "run.pt", progress=False)
+
+
+def test_a_row_reaches_only_below_the_best_constant_actions_steps_and_off_every_corner():
+    import pandas as pd
+
+    from reacher.experiments import EXPERIMENTS
+
+    best = EXPERIMENTS["reference_constant"].label
+    table = pd.DataFrame([("fast", 5, 150.0, "0 of 5", ""), ("spins once", 5, 150.0, "1 of 5", ""),
+                          ("slow", 5, 500.0, "0 of 5", ""), ("Dart", 3, 150.0, "not checked", ""),
+                          ("none yet", 0, float("nan"), "", ""), (best, 5, 390.0, "0 of 1", "reference")],
+                         columns=["experiment", "n", "mean steps", "runs at a corner", "verdict"])
+    reaches = reach_verdicts(table).set_index("experiment")["reaches"]
+    assert reaches["fast"] == "reaches" and reaches[best] == "reference" and reaches["none yet"] == "no runs yet"
+    assert reaches["spins once"] == "does not reach: 1 of 5 runs at a corner"
+    assert reaches["slow"] == "does not reach: mean steps 500 ≥ the best constant action's 390"
+    assert reaches["Dart"] == "does not reach: its corners not checked"
 
 
 def test_bad_sb3_arguments_are_clear_errors():

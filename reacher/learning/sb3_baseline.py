@@ -122,19 +122,24 @@ class EpisodeLog(gym.Wrapper):
         return time.monotonic() - self.started
 
 
-def sb3_model(method: str, env: gym.Env, seed: int, device: str):
-    """A fresh Stable-Baselines3 TD3 or SAC (``method``: a key of :data:`SB3_ALGORITHMS`) on ``env``
-    with :data:`SB3_SETTINGS`."""
+def sb3_class(method: str) -> type:
+    """The Stable-Baselines3 class of ``method`` (a key of :data:`SB3_ALGORITHMS`)."""
     import stable_baselines3
-    from stable_baselines3.common.noise import NormalActionNoise
 
     if method not in SB3_ALGORITHMS:
         raise ValueError(f"unknown Stable-Baselines3 method {method!r}; expected one of {sorted(SB3_ALGORITHMS)}")
-    kwargs = {}
+    return getattr(stable_baselines3, SB3_ALGORITHMS[method])
+
+
+def sb3_model(method: str, env: gym.Env, seed: int, device: str):
+    """A fresh Stable-Baselines3 TD3 or SAC (``method``: a key of :data:`SB3_ALGORITHMS`) on ``env``
+    with :data:`SB3_SETTINGS`."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    cls, kwargs = sb3_class(method), {}
     if method == "sb3_td3":
         size = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(size), 0.1 * np.ones(size))
-    cls = getattr(stable_baselines3, SB3_ALGORITHMS[method])
     return cls("MlpPolicy", env, seed=seed, device=device, verbose=0, policy_kwargs={"net_arch": list(SB3_NETWORKS)},
                **kwargs)
 
@@ -156,15 +161,16 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
 
     if not (isinstance(steps, int) and steps > 0):
         raise ValueError(f"steps={steps!r}; expected a positive int")
-    saved = load_checkpoint(checkpoint)
+    cls, saved = sb3_class(method), load_checkpoint(checkpoint)
+    if saved is not None and (saved["method"], saved["env_id"]) != (method, env_id):
+        raise ValueError(f"the checkpoint {checkpoint} was written by {saved['method']} on {saved['env_id']}, "
+                         f"not {method} on {env_id}")
     records: list = [] if saved is None else [Episode(*row) for row in saved["records"]]
     env = EpisodeLog(make_env(env_id, max_episode_steps), records, *(() if saved is None else (saved["step"], saved["wall_time"])))
-    model = sb3_model(method, env, seed, device)
-    if saved is not None:
-        if (saved["method"], saved["env_id"]) != (method, env_id):
-            raise ValueError(f"the checkpoint {checkpoint} was written by {saved['method']} on {saved['env_id']}, "
-                             f"not {method} on {env_id}")
-        model = type(model).load(io.BytesIO(saved["model"]), env=env, device=device)
+    if saved is None:
+        model = sb3_model(method, env, seed, device)
+    else:  # (its action noise and every setting come back with it)
+        model = cls.load(io.BytesIO(saved["model"]), env=env, device=device)
         model.load_replay_buffer(io.BytesIO(saved["replay"]))
     bar = tqdm(total=steps, initial=min(model.num_timesteps, steps), desc=SB3_ALGORITHMS[method], unit="step",
                disable=not progress)

@@ -161,10 +161,16 @@ def beside_thesis(table: pd.DataFrame, thesis: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
+def corner_count(runs_at_a_corner: object) -> tuple[int, int] | None:
+    """A row's ``runs at a corner`` ("k of n") as (k, n); None where it is no count ("not checked", empty)."""
+    at_corner, _, of = str(runs_at_a_corner).partition(" of ")
+    return (int(at_corner), int(of)) if at_corner.isdigit() and of.isdigit() else None
+
+
 def every_run_at_a_corner(runs_at_a_corner: object) -> bool:
     """Whether a row's ``runs at a corner`` ("k of n") counts every one of its runs."""
-    at_corner, _, of = str(runs_at_a_corner).partition(" of ")
-    return bool(of) and at_corner == of
+    count = corner_count(runs_at_a_corner)
+    return count is not None and count[0] == count[1]
 
 
 def reference_levels(table: pd.DataFrame) -> tuple[tuple[float, float, float] | None, list[float]]:
@@ -229,8 +235,9 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
             return "reference"
         if row["n"] == 0:
             return "no runs yet"
-        at_corner, _, _ = str(row["runs at a corner"]).partition(" of ")
-        misses = ([f"{row['runs at a corner']} runs at a corner"] if at_corner not in ("0", "") else []) + \
+        count = corner_count(row["runs at a corner"])
+        misses = ([f"{row['runs at a corner']} runs at a corner" if count else "its corners not checked"]
+                  if count is None or count[0] else []) + \
                  ([f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}"]
                   if row["mean steps"] >= best else [])
         return "does not reach: " + "; ".join(misses) if misses else "reaches"
@@ -278,6 +285,6 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
                       how="left").fillna({"thesis": ""})
 
 
-__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_label", "every_run_at_a_corner",
+__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
            "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels", "reference_scores",
            "score_summary", "success_table", "verdict", "with_verdicts"]

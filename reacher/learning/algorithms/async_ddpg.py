@@ -141,13 +141,14 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
             step = workers.count_step(worker)                                  # t = t + 1, T = T + 1
             end = worker.terminal or worker.truncated or step >= workers.total_steps
             if worker.t % hp.update_every == 0 or end:
-                with torch.no_grad():                                          # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
-                    s_next = workers.observations(worker.next_state)
-                    bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
                 states, actions, rewards = workers.tensors(worker)
-                returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
                 if worker.memory is not None:  # (beyond the thesis: the returns kept, 5 × 32 replayed instead)
                     states, actions, returns = replay_returns(worker, workers, shared, rewards, hp)
+                else:
+                    with torch.no_grad():                                      # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
+                        s_next = workers.observations(worker.next_state)
+                        bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
+                    returns = n_step_returns(rewards, bootstrap, hp.gamma)     # R ← r_i + γR, i = t−1, …, t−5
                 hogwild_update(actor, critic, shared, states, actions, returns, hp, workers.actor_learns())
                 workers.count_update()
                 worker.buffer.clear()                                           # empty buffer

@@ -79,20 +79,22 @@ def distributed_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, 
     """lst:asyncDDPG with the workers in lockstep (:mod:`reacher.learning.algorithms.lockstep`): all act and
     store R_t at once, then each takes its turn in rank order, which is the lock's order.
 
-    With ``hp.worker_replay`` (beyond the thesis) each worker also keeps its transitions in a
+    With ``hp.worker_replay`` (beyond the thesis) each worker keeps its transitions in a
     replay memory of its own and updates on ``update_every × batch_size`` drawn from it, their
     R_t computed from the target networks when drawn, instead of on its buffer."""
     actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
     while not workers.done():                                                  # while T < T_max do
         if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
             round_ = workers.step(actor)                                       # a_t = μ(s_t; θ_μ) + ε𝒩; r_{t+1}, s_{t+1}
-            with torch.no_grad():                                              # R_t, every worker at once
-                s_next = workers.observations(round_.final_states)
-                bootstrap = critic_target(s_next, actor_target(s_next)).double().cpu().numpy()
-            round_.targets = round_.rewards + hp.gamma * np.where(round_.terminals, 0.0, bootstrap)
+            if not hp.worker_replay:  # (with replay R_t is computed when drawn)
+                with torch.no_grad():                                          # R_t, every worker at once
+                    s_next = workers.observations(round_.final_states)
+                    bootstrap = critic_target(s_next, actor_target(s_next)).double().cpu().numpy()
+                round_.targets = round_.rewards + hp.gamma * np.where(round_.terminals, 0.0, bootstrap)
         for worker in workers.turns():                                         # each worker, in rank order
-            worker.buffer.append((worker.state, worker.stored, worker.target))  # store (s_t, a_t, R_t)
-            if worker.memory is not None:  # (beyond the thesis: and into its replay memory, R_t drawn later)
+            if worker.memory is None:
+                worker.buffer.append((worker.state, worker.stored, worker.target))  # store (s_t, a_t, R_t)
+            else:  # (beyond the thesis: into its replay memory instead, R_t computed when drawn)
                 worker.memory.add(worker.state, worker.stored, worker.reward, worker.next_state,
                                   0.0 if worker.terminal else hp.gamma)
             if worker.t % hp.update_every == 0 or worker.terminal:
