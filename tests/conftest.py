@@ -12,6 +12,15 @@ def pytest_configure(config: pytest.Config) -> None:
     register_environments()
 
 
+SLOWEST_FIRST = ("tests/test_notebooks.py::test_notebook_runs_at_smoke", "tests/test_jupyterlab.py")
+"""Minutes each: run first, so that the two test processes (pyproject's ``-n 2``) end together
+rather than one waiting on the other's last notebook."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    items.sort(key=lambda item: not item.nodeid.startswith(SLOWEST_FIRST))  # stable: otherwise in file order
+
+
 def live_children() -> list[psutil.Process]:
     """Child processes of this test process, less multiprocessing's resource tracker."""
     children = []
