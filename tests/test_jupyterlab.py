@@ -23,7 +23,8 @@ from reacher.reporting.notebooks import notebook_paths
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 NOTEBOOK = "05_pretraining"
 """The notebook run in the browser: the one our users open first; at smoke it pretrains, trains
-(tqdm bars) and draws figures in about a minute."""
+(tqdm bars) and draws figures (558 s by papermill and 886 s in the browser with two sweeps and the
+other test process beside it, on 2 cores; CI's idle cores need about half)."""
 
 pytestmark = [
     pytest.mark.usefixtures("no_orphans"),
