@@ -23,8 +23,8 @@ from reacher.reporting.notebooks import notebook_paths
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 NOTEBOOK = "05_pretraining"
 """The notebook run in the browser: the one our users open first; at smoke it pretrains, trains
-(tqdm bars) and draws figures (558 s by papermill and 886 s in the browser with two sweeps and the
-other test process beside it, on 2 cores; CI's idle cores need about half): its wait is twice that."""
+(tqdm bars) and draws figures: 564 s by papermill and 886 s in the browser, each with two sweeps and
+the other test process beside it on 2 cores; the browser's wait is twice that."""
 
 pytestmark = [
     pytest.mark.usefixtures("no_orphans"),
@@ -147,7 +147,7 @@ def test_a_notebook_runs_in_jupyterlab_in_a_real_browser(lab, browser):
         assert not errors, f"a cell failed in the browser: {errors[0][-1500:]}"
         return len(prompts) == code_cells and all(p.strip("[]: ").isdigit() for p in prompts)
 
-    wait_for(finished, 1800, "every cell executing")  # twice the 886 s measured on 2 busy cores
+    wait_for(finished, 1800, "every cell executing")
     figures = [e for e in find(".jp-OutputArea-output img") if e.get_property("naturalWidth") >= 100]
     assert figures, "no figure was rendered in the page"
     page = browser.find_element(By.CSS_SELECTOR, "body").text

@@ -235,11 +235,13 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
             return "reference"
         if row["n"] == 0:
             return "no runs yet"
-        count = corner_count(row["runs at a corner"])
-        misses = ([f"{row['runs at a corner']} runs at a corner" if count else "its corners not checked"]
-                  if count is None or count[0] else []) + \
-                 ([f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}"]
-                  if row["mean steps"] >= best else [])
+        count, misses = corner_count(row["runs at a corner"]), []
+        if count is None:
+            misses.append("its corners not checked")
+        elif count[0]:
+            misses.append(f"{row['runs at a corner']} runs at a corner")
+        if row["mean steps"] >= best:
+            misses.append(f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}")
         return "does not reach: " + "; ".join(misses) if misses else "reaches"
 
     return table.assign(reaches=[reaches(row) for _, row in table.iterrows()])
