@@ -35,9 +35,10 @@ def live_children() -> list[psutil.Process]:
 
 @pytest.fixture
 def no_orphans():
-    """Fails the test if it leaves child processes behind (after a few seconds of grace)."""
+    """Fails the test if it leaves child processes behind, after 30 s of grace: the wait ends as soon
+    as they are gone, and a busy machine can take seconds to end a stopped process (Ray's, say)."""
     yield
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 30
     while live_children() and time.monotonic() < deadline:
         time.sleep(0.1)
     left = live_children()

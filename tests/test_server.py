@@ -22,7 +22,9 @@ PLANAR = "reacher/PlanarReacher-v0"
 
 @pytest.fixture(scope="module")
 def server():
-    limits = ServerLimits(max_frame_bytes=64 * 1024, max_envs_per_connection=20, max_envs=40, idle_timeout=1.0)
+    # idle_timeout: long enough that a busy machine never idles a connection out mid-test (a second
+    # connection waiting 1 s while the first one's environment was made was cut, under load)
+    limits = ServerLimits(max_frame_bytes=64 * 1024, max_envs_per_connection=20, max_envs=40, idle_timeout=30.0)
     with SimulationServer(limits=limits) as running:
         yield running
 
@@ -197,13 +199,14 @@ def test_client_that_disconnects_mid_episode_frees_its_environment(server):
     assert server.environments == before
 
 
-def test_slow_client_is_cut_after_the_idle_timeout(server):
-    sock = raw_connection(server)
-    sock.sendall(protocol.encode({"op": "make", "env_id": PLANAR})[:6])  # half a prefix, then silence
-    start = time.monotonic()
-    assert is_closed(sock)
-    assert time.monotonic() - start < 5
-    sock.close()
+def test_slow_client_is_cut_after_the_idle_timeout():
+    with SimulationServer(limits=ServerLimits(idle_timeout=1.0)) as server:
+        sock = raw_connection(server)
+        sock.sendall(protocol.encode({"op": "make", "env_id": PLANAR})[:6])  # half a prefix, then silence
+        start = time.monotonic()
+        assert is_closed(sock)
+        assert time.monotonic() - start < 5
+        sock.close()
 
 
 def test_remote_env_raises_connection_error_when_the_server_goes_away():

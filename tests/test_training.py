@@ -18,7 +18,9 @@ from reacher.learning.checkpoints import load_checkpoint
 from reacher.learning.training import train
 from reacher.profiles import Hyperparameters
 
-pytestmark = pytest.mark.usefixtures("no_orphans")
+# one torch thread, as the runner: two test processes each on two threads oversubscribe CI's two
+# cores, and a killed run's subprocess then missed its 180 s deadline beside other work
+pytestmark = pytest.mark.usefixtures("no_orphans", "one_thread")
 SHORT = {"max_episode_steps": 100, "warmup_steps": 200}  # many short episodes: many checkpoint chances
 
 
@@ -30,15 +32,16 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
             f"from reacher.learning.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
-        deadline = time.monotonic() + 180
+        deadline, step = time.monotonic() + 600, None  # generous: only a hang should fail here
         while time.monotonic() < deadline:
             state = load_checkpoint(checkpoint) if checkpoint.exists() else None
-            if state is not None and state["step"] >= min_step:
+            step = None if state is None else state["step"]
+            if step is not None and step >= min_step:
                 break
             assert process.poll() is None, "the training ended before it could be interrupted"
             time.sleep(0.2)
         else:
-            pytest.fail("no checkpoint appeared")
+            pytest.fail(f"no checkpoint at step {min_step} or later within 600 s (the last one: step {step})")
     finally:
         for child in psutil.Process(process.pid).children(recursive=True):
             child.kill()

@@ -23,6 +23,35 @@ def ray_task(spec: RunSpec, inputs: dict[str, bytes]) -> dict[str, bytes]:
     return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec)}
 
 
+def start_ray(address: str | None, cpus: int | None, attempts: int = 3) -> None:
+    """Start (or join, with ``address``) a Ray instance, passing on ``REACHER_OUTPUT``. A local start
+    that times out is retried: Ray's raylet gives its agents a fixed 15 s to come up, which a busy
+    machine can miss. A failed start's processes are stopped either way; ``ray.shutdown`` does not
+    know them, so they would outlive the sweep."""
+    import psutil
+    import ray
+
+    env = {"REACHER_OUTPUT": os.environ["REACHER_OUTPUT"]} if "REACHER_OUTPUT" in os.environ else {}
+    for attempt in range(1, attempts + 1):
+        before = {child.pid for child in psutil.Process().children(recursive=True)}
+        try:
+            ray.init(address=address, num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": env} if env else None, logging_level="ERROR")
+            return
+        except Exception as error:
+            ray.shutdown()
+            started = [c for c in psutil.Process().children(recursive=True) if c.pid not in before]
+            for child in started:
+                try:
+                    child.kill()
+                except psutil.NoSuchProcess:
+                    pass
+            psutil.wait_procs(started, timeout=10)
+            if address is not None or "timed out during startup" not in str(error) or attempt == attempts:
+                where = f"at address={address!r}" if address is not None else "on this machine"
+                raise RuntimeError(f"Ray did not start {where} ({attempt} attempt(s)): {error}") from error
+
+
 def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: str | None, bar: Any,
                 failures: list[str], grace: float = 10.0) -> None:
     """The Ray backend: each pending run a Ray task asking for its cores (a parallel variant's
@@ -37,9 +66,7 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
 
     started_here = not ray.is_initialized()
     if started_here:
-        env = {"REACHER_OUTPUT": os.environ["REACHER_OUTPUT"]} if "REACHER_OUTPUT" in os.environ else {}
-        ray.init(address=address, num_cpus=cpus, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": env} if env else None, logging_level="ERROR")
+        start_ray(address, cpus)
     root = paths.results_dir(profile)
     largest = max(node["Resources"].get("CPU", 1) for node in ray.nodes() if node["Alive"])
     task = ray.remote(max_retries=0)(ray_task)

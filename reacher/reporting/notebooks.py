@@ -12,11 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import uuid
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from jupyter_client.manager import AsyncKernelManager
+from jupyter_core.paths import jupyter_runtime_dir
 
 from reacher import paths
 from reacher.profiles import PROFILES, Profile, get_profile
@@ -32,10 +34,15 @@ PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
 
 class LocalKernelManager(AsyncKernelManager):
     """The kernel papermill starts, talking over local sockets (IPC) instead of TCP: it never leaves
-    this machine, and the kernel has no unencrypted-TCP warning to print on every notebook run."""
+    this machine, and the kernel has no unencrypted-TCP warning to print on every notebook run. The
+    sockets live in Jupyter's runtime folder: by default they are made in the working directory
+    (``notebooks/``), where a killed kernel left them behind."""
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("transport", "ipc")
+        runtime = Path(jupyter_runtime_dir())
+        runtime.mkdir(parents=True, exist_ok=True)
+        kwargs.setdefault("ip", str(runtime / f"reacher-{uuid.uuid4().hex[:12]}-ipc"))
         super().__init__(**kwargs)
 
 
