@@ -32,7 +32,8 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
             f"from reacher.learning.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
-        deadline, step = time.monotonic() + 600, None  # generous: only a hang should fail here
+        wait_s, step = 600, None  # generous: only a hang should fail here
+        deadline = time.monotonic() + wait_s
         while time.monotonic() < deadline:
             state = load_checkpoint(checkpoint) if checkpoint.exists() else None
             step = None if state is None else state["step"]
@@ -41,7 +42,7 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
             assert process.poll() is None, "the training ended before it could be interrupted"
             time.sleep(0.2)
         else:
-            pytest.fail(f"no checkpoint at step {min_step} or later within 600 s (the last one: step {step})")
+            pytest.fail(f"no checkpoint at step {min_step} or later within {wait_s} s (the last one: step {step})")
     finally:
         for child in psutil.Process(process.pid).children(recursive=True):
             child.kill()
