@@ -19,7 +19,7 @@ from reacher.reporting import thesis
 from reacher.envs.kinematics import STEP_ANGLE, forward_kinematics
 from reacher.learning.evaluation import evaluate_policy
 from reacher.experiments import (
-    EXPERIMENTS, Experiment, ExperimentError, load_records, run_experiments, run_specs, scores_table,
+    EXPERIMENTS, Experiment, ExperimentError, load_records, protocol_cost, run_experiments, run_specs, scores_table,
 )
 from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 from reacher.learning.policies import RandomPolicy
@@ -124,7 +124,9 @@ def test_a_profile_with_a_cost_limit_computes_only_the_runs_within_it(output, ca
     assert len(records["reference_jacobian"]) == 1  # priced at seconds: computed
     assert records["physical_ddpg"] == [] and records["reference_random"] == []
     message = capsys.readouterr().out
-    assert "physical_ddpg: 2 runs, ≈ 7.7 core-hours" in message and "reference_random: 1 run, cost not measured" in message
+    hours = protocol_cost("quick", limited, ["physical_ddpg"]).set_index("experiment").loc["physical_ddpg", "core-hours"]
+    assert hours > 2  # two runs of 1.6 M steps at the quick runs' rate (about 0.009 core-seconds a step)
+    assert f"physical_ddpg: 2 runs, ≈ {hours:.1f} core-hours" in message and "reference_random: 1 run, cost not measured" in message
     assert "python -m reacher.experiments run physical_ddpg reference_random --profile smoke" in message
     asked = run_experiments(["reference_random"], limited, progress=False, core_hours=math.inf)
     assert len(asked["reference_random"]) == 1
@@ -302,8 +304,6 @@ def test_test_scores_are_one_row_per_test(output):
 def test_the_cost_estimate_reproduces_the_measured_wall_time_and_scales_with_the_protocol(output):
     """Estimated for the profile its records came from, the cost is their wall time; for another
     profile it scales with that profile's steps and test episodes."""
-    from reacher.experiments import protocol_cost
-
     records = run_experiments(["physical_ddpg", "reference_jacobian"], get_profile("smoke", physical_runs=1),
                               progress=False)
     measured = get_profile("smoke", physical_runs=1)
@@ -317,3 +317,13 @@ def test_the_cost_estimate_reproduces_the_measured_wall_time_and_scales_with_the
     training = record["training_wall_time"]
     expected = 3 * (3 * training + (record["wall_time"] - training) * 40 / SMOKE.test_episodes)
     assert scaled["core-hours"] * 3600 == pytest.approx(expected, rel=1e-9) and scaled["runs"] == 3
+
+
+def test_a_resumed_runs_cost_counts_the_training_of_every_attempt():
+    """The committed full end-to-end run trained over three attempts (sessions): its record's wall
+    time is the last attempt's, its training time the sum of all, and its cost is the latter."""
+    record = load_records("endtoend_async_ddpg", "full")[0]
+    assert record["training_wall_time"] > record["wall_time"]  # resumed
+    cost = protocol_cost("full", "full", ["endtoend_async_ddpg"]).set_index("experiment").loc["endtoend_async_ddpg"]
+    assert cost["core-hours"] * 3600 == pytest.approx(record["training_wall_time"], rel=1e-9)  # lockstep: one core
+    assert "1 resumed" in cost["measured on"]

@@ -28,8 +28,9 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     03's single runs are charged at the rate of the same variant's 6.1 runs (the same code on the
     same arm), and a lockstep run of ``target`` at the rate of the same variant's lockstep runs
     on the planar reacher where ``measured`` has only worker processes of it (on pixels, at the
-    process schedule's rate: an upper bound). An experiment with no such record has no estimate
-    (NaN)."""
+    process schedule's rate: an upper bound). A resumed run's training time is the sum over its
+    attempts, and its tests cost what the others' did (0 where every run was resumed; column
+    ``measured on`` says so). An experiment with no such record has no estimate (NaN)."""
     measured = get_profile(measured) if isinstance(measured, str) else measured
     target = get_profile(target) if isinstance(target, str) else target
     rows = []
@@ -58,14 +59,17 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
             cores = np.array([r["machine"]["cpu_count"] if r["config"].get("workers") and
                               r["config"]["hyperparameters"].get("schedule") != "lockstep" else 1 for r in records])
             wall = np.array([r["wall_time"] for r in records])
-            # a resumed run's training time adds up over its attempts, its wall time is the last one's
-            training = np.minimum(wall, [r.get("training_wall_time") or (r["wall_time"] if field else 0.0)
-                                         for r in records])
+            training = np.array([r.get("training_wall_time") or (r["wall_time"] if field else 0.0) for r in records])
+            # a resumed run's training time adds up over its attempts, its wall time is the last attempt's:
+            # its time besides training (the tests) is not known, and the others' stand for it
+            besides = np.where(training <= wall, wall - training, np.nan)
             units = np.array([r["config"][field] if field else 1 for r in records])
             episodes = np.array([sum(t["episodes"] for t in r["tests"]) for r in records])
             per_unit = float(np.mean(cores * training / units))
             scale = target_episodes / episodes if episodes.all() else np.ones(len(records))
-            other = float(np.mean(cores * (wall - training) * scale))
+            other = float(np.nanmean(cores * besides * scale)) if np.isfinite(besides).any() else 0.0
+            if np.isnan(besides).any():
+                note += f", {int(np.isnan(besides).sum())} resumed: tests not timed"
         rows.append({"notebook": SECTION_NOTEBOOKS.get(declared.thesis_section, "04"), "experiment": name,
                      "measured on": f"{source} ({len(records)} runs{note})" if records else "not measured",
                      "runs": len(specs), "unit": unit, "units per run": target_units,
