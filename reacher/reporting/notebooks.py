@@ -73,6 +73,22 @@ def notebook_profile(profile: Any, overrides: Any = None, **parameters: Any) -> 
     return get_profile(profile, **overrides)
 
 
+def records_or_quick(names: list[str], profile: Profile, **run_arguments: Any) -> tuple[dict[str, list[dict]], Profile]:
+    """The records of the experiments ``names`` at ``profile`` (computing only what
+    :func:`reacher.experiments.run_experiments` computes there unasked), and that profile; or, at a
+    profile beyond quick where one of them has no run yet, the quick profile's records of all of
+    them, computing nothing, and the quick profile: a notebook section then shows one budget, and
+    says which."""
+    from reacher.experiments import run_experiments
+
+    records = run_experiments(names, profile, **run_arguments)
+    if profile.name in ("smoke", "quick") or all(records.values()):
+        return records, profile
+    quick = get_profile("quick")
+    return run_experiments(names, quick, processes=run_arguments.get("processes"),
+                           device=run_arguments.get("device", "cpu"), core_hours=0), quick
+
+
 def notebook_paths() -> list[Path]:
     """Every notebook of the repository, in section order."""
     return sorted(paths.NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from reacher.experiments import EXPERIMENTS, run_specs, scores_table
+from reacher.experiments import EXPERIMENTS, load_records, run_specs, scores_table
 from reacher.learning.evaluation import CORNERS, direct_reach, matching_corner, reference_outcomes
-from reacher.profiles import Profile
+from reacher.profiles import Profile, get_profile
 from reacher.reporting.tables import bootstrap_interval
 
 PLANAR_DYNAMICS = ("reacher/PlanarReacher-v0", "reacher/EncodedPlanarReacher-v0", "reacher/PixelPlanarReacher-v0")
@@ -268,6 +268,17 @@ def success_table(records: dict[str, list[dict]], references: dict[str, list[dic
     ours = ours if thesis is None else beside_thesis(ours, thesis)
     levels = score_summary(reference_scores(references), protocols=reference_protocol)
     return with_verdicts(pd.concat([ours, levels], ignore_index=True) if len(levels) else ours)
+
+
+def beside_quick(table: pd.DataFrame, names: list[str], device: str = "cpu") -> pd.DataFrame:
+    """``table``, a :func:`success_table` at a profile beyond quick, with ours at the quick budget
+    beside: the n, mean, mean steps, runs at a corner and protocol of each experiment of ``names``
+    at the quick profile, in columns ``quick …`` (empty where it has no quick runs)."""
+    quick = get_profile("quick")
+    at_quick = success_table({name: load_records(name, quick, device) for name in names}, {}, quick, device=device)
+    at_quick = at_quick[["experiment", "n", "mean", "mean steps", "runs at a corner", "protocol"]].rename(
+        columns=lambda c: c if c == "experiment" else f"quick {c}")
+    return table.merge(at_quick, on="experiment", how="left")
 
 
 def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = None) -> pd.DataFrame:
