@@ -258,6 +258,30 @@ def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path
     assert len(raw) == sum(len(r["tests"]) for runs in records.values() for r in runs)
 
 
+def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and_computes_nothing(tmp_path, monkeypatch):
+    """``records_or_quick`` at full, where one of two experiments has full runs and the other none
+    (hours each, beyond what a notebook starts unasked): both come from the quick profile, which it
+    returns, and no record is written; where every experiment has its runs, the profile's own."""
+    import shutil
+
+    from reacher.profiles import get_profile
+    from reacher.reporting.notebooks import records_or_quick
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    for profile, name in (("quick", "physical_ddpg"), ("quick", "physical_async_ddpg"), ("full", "physical_ddpg")):
+        shutil.copytree(paths.ROOT / "results" / profile / name, tmp_path / "results" / profile / name,
+                        ignore=shutil.ignore_patterns("checkpoints"))
+    before = sorted(tmp_path.glob("results/*/*/*.json"))
+    full = get_profile("full")
+    records, shown = records_or_quick(["physical_ddpg", "physical_async_ddpg"], full, progress=False)
+    assert shown.name == "quick" and sorted(tmp_path.glob("results/*/*/*.json")) == before
+    assert {name: {r["profile"] for r in runs} for name, runs in records.items()} == {
+        "physical_ddpg": {"quick"}, "physical_async_ddpg": {"quick"}}
+    assert len(records["physical_async_ddpg"]) == len(list((tmp_path / "results/quick/physical_async_ddpg").glob("*.json")))
+    records, shown = records_or_quick(["physical_ddpg"], full, progress=False)
+    assert shown is full and {r["profile"] for r in records["physical_ddpg"]} == {"full"}
+
+
 def check_hybrid_tables(tables):
     """tab:experimentsHybrid's 7 rows with our spread beside the thesis' max (and its mean from its
     raw scores); every pretrained model's held-out errors; the RL speed on encoded pixels."""

@@ -85,8 +85,8 @@ def records_or_quick(names: list[str], profile: Profile, **run_arguments: Any) -
     if profile.name in ("smoke", "quick") or all(records.values()):
         return records, profile
     quick = get_profile("quick")
-    return run_experiments(names, quick, processes=run_arguments.get("processes"),
-                           device=run_arguments.get("device", "cpu"), core_hours=0), quick
+    reading = {key: value for key, value in run_arguments.items() if key in ("processes", "device", "progress")}
+    return run_experiments(names, quick, core_hours=0, **reading), quick
 
 
 def notebook_paths() -> list[Path]:
