@@ -1,6 +1,8 @@
 """The runner's Ray backend, on a local Ray instance: the same records as the process pool's."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -48,3 +50,13 @@ def test_bad_backend_arguments_are_clear_errors():
         run_experiments("reference_random", "smoke", backend="dask")
     with pytest.raises(ValueError, match=r"address='10.0.0.1:6379' is for backend='ray', not 'pool'"):
         run_experiments("reference_random", "smoke", address="10.0.0.1:6379")
+
+
+def test_rays_agents_do_not_build_the_iri_parsers_of_jsonschema():
+    """Ray's dashboard agent imports jsonschema's validators; with rfc3987-syntax installed (the
+    format-nongpl extra of jsonschema 4.24 on), that import builds its parsers for 3 s on an idle
+    machine, and on a busy one the raylet gave up waiting for its agent (environment.txt)."""
+    loaded = subprocess.run([sys.executable, "-c", "import sys, ray._private.runtime_env.plugin_schema_manager; "
+                             "print(sorted(m for m in sys.modules if m.startswith(('rfc3987_syntax', 'lark'))))"],
+                            capture_output=True, text=True, check=True).stdout.strip()
+    assert loaded == "[]"

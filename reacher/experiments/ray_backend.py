@@ -26,7 +26,8 @@ def ray_task(spec: RunSpec, inputs: dict[str, bytes]) -> dict[str, bytes]:
 def start_ray(address: str | None, cpus: int | None, attempts: int = 3) -> None:
     """Start (or join, with ``address``) a Ray instance, passing on ``REACHER_OUTPUT``. A local start
     that times out is retried: Ray's raylet gives its agents a fixed 15 s to come up, which a busy
-    machine can miss. A failed start's processes are stopped either way; ``ray.shutdown`` does not
+    machine can miss (less often since their imports no longer build jsonschema's IRI parsers:
+    environment.txt). A failed start's processes are stopped either way; ``ray.shutdown`` does not
     know them, so they would outlive the sweep."""
     import psutil
     import ray
