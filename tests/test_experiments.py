@@ -79,7 +79,8 @@ def test_ctrl_c_stops_the_sweep_and_its_processes(output):
     import psutil
 
     sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", "physical_distributed_ddpg",
-                              "--profile", "smoke", "--set", "physical_steps=200000", "--set", "physical_runs=1"],
+                              "--profile", "smoke", "--set", "physical_steps=200000", "--set", "physical_runs=1",
+                              "--set", 'parallel_schedule="processes"'],  # smoke's own is lockstep: no workers
                              env={**os.environ, "REACHER_OUTPUT": str(output)}, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, start_new_session=True,
                              # a shell's background job ignores SIGINT, and its children inherit that

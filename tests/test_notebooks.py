@@ -154,22 +154,26 @@ def check_schedule_throughput(csv):
 
 
 def check_schedule_comparison(csv):
-    """One row per variant and schedule, each with its profile's runs, read from the runner's records."""
+    """One row per variant and schedule, each with its profile's runs, read from the runner's records:
+    the process schedule's side in processes, though smoke's other parallel runs are lockstep."""
     import pandas as pd
 
     from reacher.experiments import load_records
+    from reacher.profiles import get_profile
 
+    in_processes = get_profile("smoke", parallel_schedule="processes")
     table = pd.read_csv(csv)
     assert table[["variant", "schedule"]].values.tolist() == [
         ["distributed DDPG", "processes"], ["distributed DDPG", "lockstep"],
         ["asynchronous DDPG", "processes"], ["asynchronous DDPG", "lockstep"]]
     for name, row in zip(["physical_distributed_ddpg", "physical_distributed_ddpg_lockstep", "physical_async_ddpg",
                           "physical_async_ddpg_lockstep"], table.to_dict("records")):
-        records = load_records(name, "smoke")
+        records = load_records(name, "smoke" if "lockstep" in name else in_processes)
         assert row["n"] == len(records) == 2
         assert row["success %"] == pytest.approx(100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
+        schedule = "lockstep" if "lockstep" in name else "processes"
+        assert all(r["config"]["hyperparameters"].get("schedule", "processes") == schedule for r in records)
         if "lockstep" in name:
-            assert all(r["config"]["hyperparameters"]["schedule"] == "lockstep" for r in records)
             assert 0 <= row["success p"] <= 1
 
 

@@ -10,6 +10,12 @@ def test_profiles_grow_from_smoke_to_full():
     assert smoke.constant_action_grid < quick.constant_action_grid <= full.constant_action_grid
 
 
+def test_beyond_the_thesis_rows_have_the_thesis_algorithms_budget_where_they_are_compared():
+    """TD3 and SAC beside our DDPG at the same budget at quick and full (smoke only checks that they run)."""
+    for name in ("quick", "full"):
+        assert PROFILES[name].sb3_steps == PROFILES[name].physical_steps, name
+
+
 def test_override_replaces_one_number():
     profile = get_profile("quick", reference_episodes=7, seed=None)
     assert profile.reference_episodes == 7 and profile.seed == PROFILES["quick"].seed

@@ -27,9 +27,10 @@ BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "physical": ("physical_runs", "physical_steps", "training_workers"),
            "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
            "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
+           "sb3": ("physical_runs", "sb3_steps", "training_workers"),
            "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
            "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers")}
-"""The profile fields (runs, steps, workers) of each budget a DDPG experiment can ask for."""
+"""The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for."""
 
 
 @dataclass(frozen=True)
@@ -145,8 +146,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                thesis_section=BEYOND, hyperparameters=(("actor_output", "inverting"),)),
     Experiment("beyond_async_ddpg_inverting", "asynchronous DDPG with inverting gradients", "async_ddpg",
                thesis_section=BEYOND, hyperparameters=(("schedule", "lockstep"), ("actor_output", "inverting"))),
-    Experiment("beyond_sb3_td3", "TD3 (Stable-Baselines3)", "sb3_td3", thesis_section=BEYOND),
-    Experiment("beyond_sb3_sac", "SAC (Stable-Baselines3)", "sb3_sac", thesis_section=BEYOND),
+    Experiment("beyond_sb3_td3", "TD3 (Stable-Baselines3)", "sb3_td3", thesis_section=BEYOND, budget="sb3"),
+    Experiment("beyond_sb3_sac", "SAC (Stable-Baselines3)", "sb3_sac", thesis_section=BEYOND, budget="sb3"),
 ]}
 
 STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {

@@ -65,8 +65,10 @@ class Profile:
     """Workers of the distributed and the asynchronous variant."""
     parallel_schedule: str
     """The schedule (``Hyperparameters.schedule``) of every run of the parallel variants that does
-    not name one: ``"processes"`` where the committed records were made so, ``"lockstep"`` at
-    ``full`` (the thesis' budget is affordable on a few cores only so)."""
+    not name one: ``"processes"`` at ``quick``, where the committed records were made so;
+    ``"lockstep"`` at ``full`` (the thesis' budget is affordable on a few cores only so) and at
+    ``smoke`` (a smoke run waits longer for its spawned workers, each importing torch for about 4 s,
+    than it trains, and the test suite makes dozens of them)."""
     speed_steps: int
     """Timed steps of the training throughput measurement (per worker for the parallel ones)."""
     schedule_speed_steps: int
@@ -102,6 +104,17 @@ class Profile:
     diagnostic_steps: int
     """Step at which every DDPG run's actor and critic are diagnosed early in training (corner
     saturation, the critic's ∂Q/∂a against the reward's), besides at its end."""
+    schedule_comparison: bool
+    """Whether notebook 04 runs the parallel variants' rows in both schedules, the process schedule
+    named for its side (not at ``full``: 15 runs of 1.6 M steps in worker processes each; the quick
+    profile's comparison stands for it)."""
+
+    sb3_steps: int
+    """Environment steps of each beyond-the-thesis TD3 and SAC run (Stable-Baselines3) on the planar
+    reacher, ``physical_runs`` of them: 6.1's ``physical_steps`` at ``quick`` and ``full``, the same
+    budget as the thesis' algorithms; fewer at ``smoke``, where each step's update of a 256 batch
+    on 400-300 networks (62 ms for SAC on one core, SB3's default batch against our DDPG's 32) made
+    these runs the longest of notebook 04's smoke execution."""
 
     mujoco_runs: int
     """Runs of the DDPG baseline on Gymnasium's MuJoCo ``Reacher-v5`` (the external check, not in the thesis)."""
@@ -161,7 +174,7 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "training_runs": (1, 1, 1),
     "training_steps": (1500, 100_000, 1_600_000),
     "training_workers": (2, 16, 16),
-    "parallel_schedule": ('processes', 'processes', 'lockstep'),
+    "parallel_schedule": ('lockstep', 'processes', 'lockstep'),
     "speed_steps": (300, 3000, 10_000),
     "schedule_speed_steps": (400, 20_000, 50_000),
     "schedule_speed_pixel_steps": (100, 4000, 16_000),
@@ -178,6 +191,8 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "dart_test_episodes": (10, 500, 500),
     "walltime_steps": (1200, 30_000, 200_000),
     "diagnostic_steps": (500, 2000, 2000),
+    "schedule_comparison": (True, True, False),
+    "sb3_steps": (300, 200_000, 1_600_000),
     "mujoco_runs": (1, 3, 5),
     "mujoco_steps": (600, 100_000, 1_000_000),
     "ablation_runs": (1, 5, 15),
