@@ -1,15 +1,25 @@
+import os
 import time
 
 import psutil
 import pytest
 import torch
 
+from reacher.device import one_torch_thread
 from reacher.registry import register_environments
 
 
 def pytest_configure(config: pytest.Config) -> None:
     # the tests make the package's environments by their Gymnasium ids
     register_environments()
+    # test processes side by side (pyproject's -n 2) share the cores: each takes its share of torch
+    # threads, and so do the notebook kernels and commands it starts; on 2 cores two threads beside a
+    # busy process made a pixel DDPG step 7x slower than one
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1:
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        torch.set_num_threads(threads)
+        os.environ["OMP_NUM_THREADS"] = str(threads)
 
 
 SLOWEST_FIRST = ("tests/test_notebooks.py::test_notebook_runs_at_smoke", "tests/test_jupyterlab.py")
@@ -49,7 +59,5 @@ def no_orphans():
 def one_thread():
     """Torch on one thread, as the calibration and the experiment runner: a seeded run on the CPU
     is reproducible for a given number of threads, and only for it."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+    with one_torch_thread():
+        yield

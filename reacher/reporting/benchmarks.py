@@ -1,4 +1,6 @@
-"""Throughput measurements shared by ``bench/`` and the notebooks: rates measured in one run."""
+"""Throughput measurements shared by ``bench/`` and the notebooks: rates measured in one run.
+Training rates are measured on one torch thread (each worker process on its own), as the
+experiment runner trains."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from reacher.device import one_torch_thread
 from reacher.envs.dart import DartReacherEnv
 from reacher.envs.dart_rendering import DartRenderer
 from reacher.envs.kinematics import sample_starts
@@ -158,6 +161,7 @@ def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str
     return overall, (record["step"].iloc[-1] - record["step"].iloc[0]) / span
 
 
+@one_torch_thread()
 def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
     """Environment steps/s and updates/s of the three variants and of SB3's DDPG, in one run.
 
@@ -191,6 +195,7 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
                                        "updates/s"])
 
 
+@one_torch_thread()
 def schedule_throughput(steps: int, pixel_steps: int, workers: int = 16) -> pd.DataFrame:
     """Both schedules of both parallel variants with ``workers`` workers, in one call: steps/s over
     a whole run of ``steps`` (``pixel_steps`` on pixels) steps from the start, process start-up
@@ -232,6 +237,7 @@ def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["ratio", "value"])
 
 
+@one_torch_thread()
 def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
     """Wall time of one training of ``steps`` environment steps: the baseline's, and the
     asynchronous variant's with each of ``worker_counts`` workers (start-up included, seed 0).
@@ -240,27 +246,21 @@ def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "re
     ``speed-up over the baseline``. The baseline runs on one thread, as in the experiment runner,
     each worker of the asynchronous variant on one thread too.
     """
-    import torch
-
     from reacher.learning.training import train
 
     rows = []
-    threads = torch.get_num_threads()
     for algorithm, workers in [("ddpg", 1)] + [("async_ddpg", n) for n in worker_counts]:
-        torch.set_num_threads(1)
-        try:
-            start = time.perf_counter()
-            train(algorithm, env_id, steps=steps, seed=0, device="cpu", progress=False,
-                  **({"workers": workers} if algorithm != "ddpg" else {}))
-            seconds = time.perf_counter() - start
-        finally:
-            torch.set_num_threads(threads)
+        start = time.perf_counter()
+        train(algorithm, env_id, steps=steps, seed=0, device="cpu", progress=False,
+              **({"workers": workers} if algorithm != "ddpg" else {}))
+        seconds = time.perf_counter() - start
         rows.append(("DDPG baseline" if algorithm == "ddpg" else "asynchronous DDPG", workers, steps, seconds, steps / seconds))
     table = pd.DataFrame(rows, columns=["algorithm", "workers", "steps", "wall time (s)", "steps/s"])
     table["speed-up over the baseline"] = table["wall time (s)"].iloc[0] / table["wall time (s)"]
     return table
 
 
+@one_torch_thread()
 def encoded_training_throughput(model_path: str | Path, steps: int, background_noise: bool = False,
                                 device: str = "cpu") -> pd.DataFrame:
     """The DDPG baseline's steps/s on the physical states and on pixels encoded by the state model
@@ -283,6 +283,7 @@ def encoded_training_throughput(model_path: str | Path, steps: int, background_n
                          for name, rate in rates.items()])
 
 
+@one_torch_thread()
 def pixel_training_throughput(steps: int, workers: int = 2, device: str = "cpu") -> pd.DataFrame:
     """Each learner's environment steps per second end to end on pixels
     (``reacher/PixelPlanarReacher-v0``) against the same learner on the physical states, in one
