@@ -75,7 +75,10 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(output):
     assert not list(output.glob("results/smoke/*/.*.tmp")), "a temporary file was left"
 
 
-def test_ctrl_c_stops_the_sweep_and_its_processes(output):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
+def test_ctrl_c_or_sigterm_stops_the_sweep_and_its_processes(output, stop):
+    """SIGINT as a Jupyter interrupt sends it, SIGTERM as `kill` does: either stops the pool's runs
+    (before SIGTERM was handled, a killed sweep's pool process went on with its run and the next)."""
     import psutil
 
     sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", "physical_distributed_ddpg",
@@ -89,13 +92,13 @@ def test_ctrl_c_stops_the_sweep_and_its_processes(output):
     while time.monotonic() < deadline and len(psutil.Process(sweep.pid).children(recursive=True)) < 4:
         time.sleep(0.1)  # the pool's process and the run's two workers (and the resource tracker)
     time.sleep(1.0)
-    os.kill(sweep.pid, signal.SIGINT)  # the parent only, as a Jupyter interrupt does
+    os.kill(sweep.pid, stop)  # the parent only, as a Jupyter interrupt or `kill` does
     try:
         _, stderr = sweep.communicate(timeout=30)
     except subprocess.TimeoutExpired:
         os.killpg(sweep.pid, signal.SIGKILL)
         sweep.communicate()
-        pytest.fail("the sweep did not stop within 30 s of SIGINT")
+        pytest.fail(f"the sweep did not stop within 30 s of {stop.name}")
     assert sweep.returncode != 0 and b"interrupted: finished runs are kept" in stderr
     time.sleep(0.5)
     left = [p for p in psutil.process_iter(["pid", "status"])

@@ -5,12 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 
 from reacher.experiments.catalogue import EXPERIMENTS
 from reacher.experiments.runs import run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 from reacher.profiles import get_profile
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -41,6 +46,9 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
                   f"{declared.thesis_section}) {found}/{len(specs)}")
         return
+    # `kill`, a cluster's scheduler or a session's end sends SIGTERM: stop the pool's runs as Ctrl-C does,
+    # or its processes go on computing the runs in progress and those queued behind them
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         overrides = {}
         for item in args.set:
