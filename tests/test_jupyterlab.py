@@ -21,10 +21,10 @@ import pytest
 from reacher.reporting.notebooks import notebook_paths
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
-NOTEBOOK = "05_pretraining"
-"""The notebook run in the browser: the one our users open first; at smoke it pretrains, trains
-(tqdm bars) and draws figures: 564 s by papermill and 886 s in the browser, each with two sweeps and
-the other test process beside it on 2 cores; the browser's wait is twice that."""
+NOTEBOOK = "03_training_algorithms"
+"""The notebook run in the browser: at smoke it trains (tqdm bars as widgets) and draws figures, in
+259 s in the browser beside a one-core sweep on 2 cores; notebook 05, run here before, took 505 s
+the same way, and papermill executes every notebook anyway."""
 
 pytestmark = [
     pytest.mark.usefixtures("no_orphans"),
