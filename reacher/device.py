@@ -25,7 +25,7 @@ def resolve_device(device: str | torch.device | None = "auto") -> torch.device:
 def one_torch_thread() -> Iterator[None]:
     """Torch on one CPU thread inside the block (or the decorated function), as in every run of the
     experiment runner: timings comparable with the records, and no oversubscription where other
-    processes hold the other cores (on 2 cores beside one busy process, a pixel DDPG step took 7×
+    processes hold the other cores (on 2 cores beside one busy process, a pixel DDPG step took 6.5×
     as long on two threads as on one)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)

@@ -14,7 +14,7 @@ def pytest_configure(config: pytest.Config) -> None:
     register_environments()
     # test processes side by side (pyproject's -n 2) share the cores: each takes its share of torch
     # threads, and so do the notebook kernels and commands it starts; on 2 cores two threads beside a
-    # busy process made a pixel DDPG step 7x slower than one
+    # busy process made a pixel DDPG step 6.5x slower than one
     workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     if workers > 1:
         threads = max(1, (os.cpu_count() or 1) // workers)
