@@ -168,12 +168,11 @@ def check_schedule_comparison(csv):
         ["asynchronous DDPG", "processes"], ["asynchronous DDPG", "lockstep"]]
     for name, row in zip(["physical_distributed_ddpg", "physical_distributed_ddpg_lockstep", "physical_async_ddpg",
                           "physical_async_ddpg_lockstep"], table.to_dict("records")):
-        records = load_records(name, "smoke" if "lockstep" in name else in_processes)
+        records = load_records(name, in_processes)
         assert row["n"] == len(records) == 2
         assert row["success %"] == pytest.approx(100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
-        schedule = "lockstep" if "lockstep" in name else "processes"
-        assert all(r["config"]["hyperparameters"].get("schedule", "processes") == schedule for r in records)
-        if "lockstep" in name:
+        assert all(r["config"]["hyperparameters"].get("schedule", "processes") == row["schedule"] for r in records)
+        if row["schedule"] == "lockstep":
             assert 0 <= row["success p"] <= 1
 
 
