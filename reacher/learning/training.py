@@ -98,5 +98,6 @@ def train(algorithm: str, env_id: str = "reacher/PlanarReacher-v0", steps: int =
     record = agent.learn(steps, checkpoint=Path(checkpoint) if checkpoint else None, progress=progress,
                          checkpoint_every=checkpoint_every)
     frame = pd.DataFrame(record, columns=RECORD_COLUMNS)
+    # the agent's clock, not the last finished episode's: the episodes that the last step cuts short count too
     return TrainingResult(algorithm, agent.actor_cpu(), agent.critic_cpu(), frame, hyperparameters, steps, seed,
-                          float(frame["wall_time"].max()) if len(frame) else 0.0)
+                          agent.wall_time)

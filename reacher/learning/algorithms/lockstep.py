@@ -247,9 +247,11 @@ class LockstepWorkers:
 
 def run_lockstep(name: str, algorithm: Callable[..., None], networks: Any, env_id: str, env_kwargs: dict,
                  hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
-                 device: torch.device, local_copies: bool = False, checkpoint_every: float = 30.0) -> list[Episode]:
+                 device: torch.device, local_copies: bool = False,
+                 checkpoint_every: float = 30.0) -> tuple[list[Episode], float]:
     """Run ``algorithm(networks, workers, hp)`` (a variant's lockstep body) until T reaches
-    ``total_steps`` and return the episode records. With ``local_copies`` every worker has copies
+    ``total_steps`` and return the episode records and the training's wall time (its earlier
+    attempts' too). With ``local_copies`` every worker has copies
     θ′ of actor and critic. Resumes from ``checkpoint`` if it exists; saves it every
     ``checkpoint_every`` seconds between rounds, at the end and on Ctrl-C, which waits for the
     turn in progress to finish (in the main thread, where a signal handler can be set)."""
@@ -302,4 +304,4 @@ def run_lockstep(name: str, algorithm: Callable[..., None], networks: Any, env_i
             signal.signal(signal.SIGINT, previous)
         bar.update(min(workers.T, total_steps) - bar.n)
         bar.close()
-    return workers.records
+    return workers.records, workers.elapsed()

@@ -165,9 +165,10 @@ def read_without_lock(value: Any) -> int:
 
 def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: str, env_kwargs: dict,
                 hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
-                locked: bool = False, checkpoint_every: float = 30.0) -> list[Episode]:
+                locked: bool = False, checkpoint_every: float = 30.0) -> tuple[list[Episode], float]:
     """Start ``hp.workers`` processes running ``worker``, watch them until T reaches
-    ``total_steps``, and return the episode records. Resumes from ``checkpoint`` if it exists.
+    ``total_steps``, and return the episode records and the training's wall time (its earlier
+    attempts' too). Resumes from ``checkpoint`` if it exists.
 
     A worker that dies stops the others and raises ``RuntimeError``; the checkpoint written before
     keeps what was computed.
@@ -198,7 +199,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     started = time.monotonic()
     elapsed = lambda: wall_time + time.monotonic() - started  # noqa: E731
     if start_step >= total_steps:
-        return records
+        return records, wall_time
     setup = WorkerSetup(env_id, env_kwargs, hp, seed, networks, counter, updates, total_steps, episodes, wall_time,
                         context.Lock() if locked else None)
     processes = [context.Process(target=worker, name=f"{name}-worker-{rank}", daemon=True, args=(rank, setup))
@@ -243,7 +244,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
             process.join(5)
         bar.close()
         episodes.close()
-    return records
+    return records, elapsed()
 
 
 class ParallelDDPG:
@@ -286,6 +287,8 @@ class ParallelDDPG:
         env = make_env(env_id, hyperparameters.max_episode_steps, **self.env_kwargs)
         self.networks = SharedNetworks(env.observation_space, env.action_space.shape[0], hyperparameters, seed,
                                        self.device, processes=hyperparameters.schedule == "processes")
+        self.wall_time = 0.0
+        """The training's wall time up to its last step, after :meth:`learn`."""
 
     def actor_cpu(self) -> nn.Module:
         return copy.deepcopy(self.networks.actor).cpu().eval()
@@ -298,9 +301,11 @@ class ParallelDDPG:
         if self.hp.schedule == "lockstep":
             from reacher.learning.algorithms.lockstep import run_lockstep
 
-            return run_lockstep(self.name, self.lockstep, self.networks, self.env_id, self.env_kwargs, self.hp,
-                                self.seed, total_steps, checkpoint, progress, self.device, self.local_copies,
-                                checkpoint_every)
-        return run_workers(self.name, self.worker, self.networks, self.env_id, self.env_kwargs, self.hp, self.seed,
-                           total_steps, checkpoint, progress, locked=self.locked,
-                           checkpoint_every=checkpoint_every)
+            records, self.wall_time = run_lockstep(self.name, self.lockstep, self.networks, self.env_id,
+                                                   self.env_kwargs, self.hp, self.seed, total_steps, checkpoint,
+                                                   progress, self.device, self.local_copies, checkpoint_every)
+        else:
+            records, self.wall_time = run_workers(self.name, self.worker, self.networks, self.env_id, self.env_kwargs,
+                                                  self.hp, self.seed, total_steps, checkpoint, progress,
+                                                  locked=self.locked, checkpoint_every=checkpoint_every)
+        return records
