@@ -22,13 +22,27 @@ def pytest_configure(config: pytest.Config) -> None:
         os.environ["OMP_NUM_THREADS"] = str(threads)
 
 
-SLOWEST_FIRST = ("tests/test_notebooks.py::test_notebook_runs_at_smoke", "tests/test_jupyterlab.py")
-"""Minutes each: run first, so that the two test processes (pyproject's ``-n 2``) end together
-rather than one waiting on the other's last notebook."""
+SLOWEST_FIRST = (
+    "tests/test_learning.py::test_baseline_beats_every_corner",
+    "tests/test_notebooks.py::test_notebook_runs_at_smoke_profile_and_writes_its_figures[06_pixels]",
+    "tests/test_notebooks.py::test_notebook_runs_at_smoke_profile_and_writes_its_figures[04_physical_states]",
+    "tests/test_notebooks.py::test_notebook_runs_at_smoke_profile_and_writes_its_figures[05_pretraining]",
+    "tests/test_jupyterlab.py",
+    "tests/test_notebooks.py::test_notebook_runs_at_smoke_profile_and_writes_its_figures[03_training_algorithms]",
+    "tests/test_ray_backend.py::test_a_smoke_sweep_on_ray",
+    "tests/test_notebooks.py::test_notebook_runs_at_smoke",
+)
+"""Minutes each, longest first: the two test processes (pyproject's ``-n 2 --dist load``) take the
+next test from one queue as they finish one, so each of these starts as soon as a process is free
+and they end near together. Split into halves up front (``worksteal``), all of them fell to one
+process, which ran them one after another while the other ran out of work."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    items.sort(key=lambda item: not item.nodeid.startswith(SLOWEST_FIRST))  # stable: otherwise in file order
+    def rank(item: pytest.Item) -> int:
+        return next((i for i, prefix in enumerate(SLOWEST_FIRST) if item.nodeid.startswith(prefix)), len(SLOWEST_FIRST))
+
+    items.sort(key=rank)  # stable: otherwise in file order
 
 
 def live_children() -> list[psutil.Process]:

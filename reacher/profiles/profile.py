@@ -203,10 +203,12 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "pretrain_runs": (1, 1, 2),
     "pretrain_batches": (20, 3000, 100_000),
     "hybrid_runs": (2, 3, 3),
-    "hybrid_steps": (1500, 100_000, 1_600_000),
+    # smoke's 1 200 steps: 200 updates after the 1 000 warm-up steps, enough to check that they run;
+    # at 1 500 an end-to-end DDPG run spent 58 of its 89 s (one core) in its 500 updates on frames
+    "hybrid_steps": (1200, 100_000, 1_600_000),
     "dart_memory_episodes": (2, 100, 1000),
     "endtoend_runs": (1, 1, 1),
-    "endtoend_steps": (1500, 30_000, 1_600_000),
+    "endtoend_steps": (1200, 30_000, 1_600_000),
     "endtoend_test_episodes": (20, 500, 500),
 }
 
