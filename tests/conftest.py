@@ -34,8 +34,8 @@ SLOWEST_FIRST = (
 )
 """Minutes each, longest first: the two test processes (pyproject's ``-n 2 --dist load``) take the
 next test from one queue as they finish one, so each of these starts as soon as a process is free
-and they end near together. Split into halves up front (``worksteal``), all of them fell to one
-process, which ran them one after another while the other ran out of work."""
+and they end near together (31 s apart in a whole run). Split into halves up front
+(``worksteal``), all of them fell to one process, which ran them one after another."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
