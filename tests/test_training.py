@@ -162,8 +162,8 @@ def test_seeded_baseline_is_reproducible():
 ])
 def test_the_training_wall_time_counts_the_steps_after_the_last_finished_episode(algorithm, overrides):
     """A run's wall time is its clock's, not its last finished episode's, which it was before: 1 200
-    steps on episodes of up to 1 000 steps end inside episodes that no row records (a smoke run's
-    1 500 steps, 500 of them updates after its one finished episode, counted as 8 of their 69 s)."""
+    steps on episodes of up to 1 000 steps end inside episodes that no row records (an end-to-end smoke
+    run's 1 500 steps, 500 of them updates after its one finished episode, counted as 8 of their 69 s)."""
     started = time.monotonic()
     result = train(algorithm, steps=1200, seed=0, progress=False, device="cpu", **overrides)
     elapsed = time.monotonic() - started
