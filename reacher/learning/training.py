@@ -40,6 +40,7 @@ class TrainingResult:
     steps: int
     seed: int
     wall_time: float
+    """Seconds of training up to its last step, a resumed run's earlier attempts included."""
 
 
 class ActorPolicy:
