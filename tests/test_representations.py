@@ -210,3 +210,15 @@ def test_a_failed_pretraining_is_reported_and_its_ddpg_runs_are_not_started(tmp_
     assert f"{SMOKE.hybrid_runs + 1} of {SMOKE.hybrid_runs + 1} runs failed" in message
     assert message.count("its required run pretrain_internal_clean") == SMOKE.hybrid_runs
     assert not list((tmp_path / "results" / "smoke").glob("hybrid_internal_clean/*.json"))
+
+
+def test_a_run_on_a_model_with_no_record_names_the_pretraining_to_run(tmp_path, monkeypatch):
+    """Computed by itself (not through the sweep, which orders the pretraining first), a DDPG run on a
+    state model whose pretraining has no record says which experiment to run, and writes nothing."""
+    from reacher.experiments.execution import execute_run
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    (spec, *_) = run_specs("hybrid_forward_clean", SMOKE)
+    with pytest.raises(FileNotFoundError, match=r"has no record yet; run pretrain_forward_clean first"):
+        execute_run(spec)
+    assert not spec.path().exists() and not any(path.is_file() for path in tmp_path.rglob("*"))

@@ -153,6 +153,9 @@ def _compare_with_sb3(spec: RunSpec) -> dict[str, Any]:
 def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     """The environment arguments of a run on a state model, and the link to its pretraining's record."""
     (model,) = spec.requires
+    if not model.path().exists():
+        raise FileNotFoundError(f"{spec} learns on the model of {model}, which has no record yet; run "
+                                f"{model.experiment.name} first (run_experiments orders it before)")
     record = json.loads(model.path().read_text())
     path = model.model_path()
     if not path.exists():
