@@ -153,8 +153,6 @@ def test_seeded_baseline_is_reproducible():
     np.testing.assert_array_equal(a.record["return"], b.record["return"])
 
 
-
-
 @pytest.mark.parametrize("algorithm, overrides", [
     ("ddpg", {}),
     ("distributed_ddpg", {"workers": 2, "schedule": "lockstep"}),
