@@ -159,12 +159,15 @@ def test_seeded_baseline_is_reproducible():
     ("async_ddpg", {"workers": 2, "schedule": "processes"}),
 ])
 def test_the_training_wall_time_counts_the_steps_after_the_last_finished_episode(algorithm, overrides):
-    """A run's wall time is its clock's, not its last finished episode's, which it was before: 1 200
-    steps on episodes of up to 1 000 steps end inside episodes that no row records (an end-to-end smoke
-    run's 1 500 steps, 500 of them updates after its one finished episode, counted as 8 of their 69 s)."""
+    """A run's wall time is its clock's, not its last finished episode's, which it was before (an
+    end-to-end smoke run's 1 500 steps, 500 of them updates after its one finished episode, counted
+    as 8 of their 69 s; this test failed 3 of 3 on that code). Episodes of 500 steps: 1 200 steps end
+    inside one, and two workers share them however their processes race, so one of them runs 600
+    and finishes an episode (with 1 000-step episodes, CI's worker processes once split them 600
+    and 600 and recorded none)."""
     started = time.monotonic()
-    result = train(algorithm, steps=1200, seed=0, progress=False, device="cpu", **overrides)
+    result = train(algorithm, steps=1200, seed=0, progress=False, device="cpu", max_episode_steps=500, **overrides)
     elapsed = time.monotonic() - started
+    assert len(result.record) >= 1, result.record
     last_row = result.record.iloc[-1]
-    assert last_row["step"] < 1200  # the run ends inside an episode: the case measured here
     assert last_row["wall_time"] < result.wall_time <= elapsed
