@@ -21,14 +21,16 @@ import pytest
 from reacher.reporting.notebooks import notebook_paths
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+BROWSER_INSTALLED = bool(CHROMIUM and CHROMEDRIVER)
 NOTEBOOK = "03_training_algorithms"
 """The notebook run in the browser: at smoke it trains (tqdm bars as widgets) and draws figures, in
-259 s in the browser beside a one-core sweep on 2 cores; notebook 05, run here before, took 505 s
-the same way, and papermill executes every notebook anyway."""
+259 s in the browser beside a one-core sweep on 2 cores (notebook 05, run here before, took 505 s
+the same way). Its smoke execution here stands for papermill's in ``test_notebooks``, which
+skips it where a browser is installed, and is checked the same way."""
 
 pytestmark = [
     pytest.mark.usefixtures("no_orphans"),
-    pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER),
+    pytest.mark.skipif(not BROWSER_INSTALLED,
                        reason="no headless browser: install Debian's chromium and chromium-driver "
                               "(sudo apt-get install chromium chromium-driver) to run the JupyterLab test"),
 ]
@@ -122,8 +124,10 @@ def wait_for(condition, seconds: float, what: str):
 
 
 
-def test_a_notebook_runs_in_jupyterlab_in_a_real_browser(lab, browser):
+def test_a_notebook_runs_in_jupyterlab_in_a_real_browser(lab, browser, tmp_path, monkeypatch):
     from selenium.webdriver.common.by import By
+
+    from test_notebooks import check_figures, check_training_algorithms_tables
 
     def find(selector):
         return browser.find_elements(By.CSS_SELECTOR, selector)
@@ -154,3 +158,7 @@ def test_a_notebook_runs_in_jupyterlab_in_a_real_browser(lab, browser):
     assert "IProgress not found" not in page
     assert find(".jp-OutputArea-output .widget-progress, .jp-OutputArea-output .jupyter-widgets progress, "
                 ".jp-OutputArea-output .widget-hprogress"), "the progress bars are not widgets in the page"
+    output = tmp_path / "output"  # the server's REACHER_OUTPUT, where the checks read the records too
+    monkeypatch.setenv("REACHER_OUTPUT", str(output))
+    check_figures(page, output, NOTEBOOK)
+    check_training_algorithms_tables(output / "results" / "smoke" / "tables")

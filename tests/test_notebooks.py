@@ -10,6 +10,7 @@ from PIL import Image
 from reacher import paths
 from reacher.reporting.notebooks import notebook_paths, run_notebook
 from reacher.reporting.plots import FIGURE_MESSAGE
+from test_jupyterlab import BROWSER_INSTALLED, NOTEBOOK as BROWSER_NOTEBOOK
 
 NOTEBOOKS = notebook_paths()
 
@@ -23,24 +24,27 @@ def test_there_are_notebooks():
     assert [p.name for p in NOTEBOOKS][:1] == ["01_environments.ipynb"]
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def in_jupyterlab(path) -> bool:
+    """Whether ``tests/test_jupyterlab.py`` executes this notebook at smoke (and checks what it
+    wrote, with :func:`check_figures` and :func:`check_training_algorithms_tables`): where a
+    browser is installed; it is then not executed twice (its 230 s, CI's longest tests being
+    minutes each)."""
+    return path.stem == BROWSER_NOTEBOOK and BROWSER_INSTALLED
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(path, marks=pytest.mark.skipif(in_jupyterlab(path), reason=f"{path.stem} is executed at smoke in "
+                                                "JupyterLab by tests/test_jupyterlab.py, which checks the same"))
+    for path in NOTEBOOKS], ids=lambda p: p.stem)
 def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, monkeypatch):
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))  # never overwrite the committed artefacts
     executed = nbformat.read(run_notebook(path, tmp_path / path.name, profile="smoke"), as_version=4)
-    figures = re.findall(rf"{FIGURE_MESSAGE}(\S+\.png)", stream_text(executed))
-    assert figures, f"{path.name} reported no figure"
-    for figure in figures:
-        assert figure.startswith(str(tmp_path))
-        with Image.open(figure) as image:
-            assert image.format == "PNG" and min(image.size) >= 100
+    check_figures(stream_text(executed), tmp_path, path.name)
     tables = tmp_path / "results" / "smoke" / "tables"
     if path.stem == "01_environments":
         check_environment_tables(tables)
     if path.stem == "03_training_algorithms":
-        check_hyperparameter_table(tables / "hyperparameters.csv")
-        check_pendulum_table(tables / "pendulumCheck.csv")
-        check_schedule_throughput(tables / "scheduleThroughput.csv")
-        check_mujoco_table(tables / "mujocoReacherCheck.csv")
+        check_training_algorithms_tables(tables)
     if path.stem == "04_physical_states":
         check_physical_states_numbers(tables)
         check_physical_states_table(tmp_path / "results" / "smoke" / "tables" / "experimentsPhysicalStates.csv")
@@ -51,6 +55,24 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
         check_hybrid_tables(tmp_path / "results" / "smoke" / "tables")
     if path.stem == "06_pixels":
         check_pixel_tables(tmp_path / "results" / "smoke" / "tables")
+
+
+def check_figures(text: str, output, name: str) -> None:
+    """The figures a notebook's output reports are PNGs under its output folder."""
+    figures = re.findall(rf"{FIGURE_MESSAGE}(\S+\.png)", text)
+    assert figures, f"{name} reported no figure"
+    for figure in figures:
+        assert figure.startswith(str(output))
+        with Image.open(figure) as image:
+            assert image.format == "PNG" and min(image.size) >= 100
+
+
+def check_training_algorithms_tables(tables) -> None:
+    """What notebook 03 writes at smoke."""
+    check_hyperparameter_table(tables / "hyperparameters.csv")
+    check_pendulum_table(tables / "pendulumCheck.csv")
+    check_schedule_throughput(tables / "scheduleThroughput.csv")
+    check_mujoco_table(tables / "mujocoReacherCheck.csv")
 
 
 def check_beyond_table(csv):
