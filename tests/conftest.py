@@ -45,12 +45,22 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=rank)  # stable: otherwise in file order
 
 
+def is_fork_server(process: psutil.Process) -> bool:
+    """The server that forks the parallel variants' workers (``worker_context``), which lives as
+    long as the process that started it. The workers forked from it carry its command line too:
+    they are its children."""
+    parent = process.parent()
+    return "multiprocessing.forkserver" in " ".join(process.cmdline()) and not (
+        parent and "multiprocessing.forkserver" in " ".join(parent.cmdline()))
+
+
 def live_children() -> list[psutil.Process]:
-    """Child processes of this test process, less multiprocessing's resource tracker."""
+    """Child processes of this test process, less multiprocessing's resource tracker and fork server."""
     children = []
     for child in psutil.Process().children(recursive=True):
         try:
-            if child.status() != psutil.STATUS_ZOMBIE and "resource_tracker" not in " ".join(child.cmdline()):
+            if (child.status() != psutil.STATUS_ZOMBIE and "resource_tracker" not in " ".join(child.cmdline())
+                    and not is_fork_server(child)):
                 children.append(child)
         except psutil.NoSuchProcess:
             pass

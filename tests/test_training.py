@@ -90,7 +90,8 @@ def test_a_dead_worker_is_a_clear_error_and_the_run_resumes_from_its_checkpoint(
     def kill_a_worker():
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            workers = [c for c in psutil.Process().children() if "resource_tracker" not in " ".join(c.cmdline())]
+            workers = [worker for server in psutil.Process().children()  # forked by the fork server
+                       if "multiprocessing.forkserver" in " ".join(server.cmdline()) for worker in server.children()]
             state = load_checkpoint(checkpoint) if checkpoint.exists() else None
             if len(workers) >= 2 and state is not None and state["step"] > 500:
                 seen.update(step=state["step"], records=len(state["records"]))

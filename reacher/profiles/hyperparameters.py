@@ -81,7 +81,7 @@ class Hyperparameters:
     exploration_scales: tuple[float, float] = (0.2, 1.0)
     """Worker i's ε is spaced evenly over this range (A3C's idea: each explores differently; Chosen)."""
     schedule: str = "processes"
-    """How the parallel variants' workers run: ``"processes"``, one spawned process each as the
+    """How the parallel variants' workers run: ``"processes"``, one process each as the
     thesis' threads, interleaved as the operating system schedules them; or ``"lockstep"``, all
     of them in one process, their environments stepped as one batch and their updates made one
     after another in rank order (one fixed, reproducible interleaving of the listings, on CPU or

@@ -1,9 +1,10 @@
 """What the distributed and the asynchronous DDPG share: parameters in shared memory, worker
 processes, and the parent that watches them, shows progress and writes checkpoints.
 
-Python threads do not run in parallel under the GIL, so the thesis' "threads" are processes here
-(``spawn``), whose networks, target networks and Adam moments live in shared memory, as in
-PyTorch's A3C examples. The global step counter T is a shared integer, and so is the number of
+Python threads do not run in parallel under the GIL, so the thesis' "threads" are processes here,
+whose networks, target networks and Adam moments live in shared memory, as in PyTorch's A3C
+examples. They start from a fork server (:func:`worker_context`), fresh as ``spawn`` would start
+them but without importing torch again each. The global step counter T is a shared integer, and so is the number of
 updates that the workers made (Adam's step count must equal it: its state is shared too).
 """
 
@@ -163,6 +164,18 @@ def read_without_lock(value: Any) -> int:
     return value.get_obj().value
 
 
+def worker_context() -> Any:
+    """The multiprocessing context of worker processes: ``forkserver``, whose server imports torch,
+    this package and the main module once, the first time a process starts workers, and forks each
+    worker from itself. A worker copies nothing of its parent (unlike ``fork``) and does not import
+    torch anew (unlike ``spawn``). Beside a one-core sweep on 2 cores (``bench/bench_worker_start.py``):
+    16 workers ready in 9–10 s against 50–70 s spawned, a smoke run of two workers 11–12 s against
+    21–23 s."""
+    context = mp.get_context("forkserver")
+    context.set_forkserver_preload(["__main__", "reacher.learning.algorithms"])
+    return context
+
+
 def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: str, env_kwargs: dict,
                 hp: Hyperparameters, seed: int, total_steps: int, checkpoint: Path | None, progress: bool,
                 locked: bool = False, checkpoint_every: float = 30.0) -> tuple[list[Episode], float]:
@@ -184,7 +197,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
             raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
         networks.load_state_dict(saved["networks"])
         records, start_step, start_updates, wall_time = saved["records"], saved["step"], saved["updates"], saved["wall_time"]
-    context = mp.get_context("spawn")
+    context = worker_context()
     counter, updates = context.Value("q", start_step), context.Value("q", start_updates)
     episodes = context.Queue()
 
