@@ -179,7 +179,9 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "schedule_speed_steps": (400, 20_000, 50_000),
     "schedule_speed_pixel_steps": (100, 4000, 16_000),
     "pendulum_steps": (1200, 20_000, 50_000),
-    "test_episodes": (20, 100, 100),
+    # smoke's 10 test episodes: an untrained actor's run to the step limit, 1 000 steps each, took
+    # most of a smoke pixel run's 30-50 s at 20 (training 12-19 s)
+    "test_episodes": (10, 100, 100),
     "physical_runs": (2, 5, 15),
     "physical_steps": (1500, 200_000, 1_600_000),
     "inverse_episodes": (20, 200, 1000),
@@ -209,7 +211,7 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "dart_memory_episodes": (2, 100, 1000),
     "endtoend_runs": (1, 1, 1),
     "endtoend_steps": (1200, 30_000, 1_600_000),
-    "endtoend_test_episodes": (20, 500, 500),
+    "endtoend_test_episodes": (10, 500, 500),
 }
 
 PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for field, values in _VALUES.items()})
