@@ -27,8 +27,7 @@ def test_there_are_notebooks():
 def in_jupyterlab(path) -> bool:
     """Whether ``tests/test_jupyterlab.py`` executes this notebook at smoke (and checks what it
     wrote, with :func:`check_figures` and :func:`check_training_algorithms_tables`): where a
-    browser is installed; it is then not executed twice (its 230 s, CI's longest tests being
-    minutes each)."""
+    browser is installed. It is then executed once, not twice (230 s at smoke)."""
     return path.stem == BROWSER_NOTEBOOK and BROWSER_INSTALLED
 
 
