@@ -4,8 +4,9 @@ processes, and the parent that watches them, shows progress and writes checkpoin
 Python threads do not run in parallel under the GIL, so the thesis' "threads" are processes here,
 whose networks, target networks and Adam moments live in shared memory, as in PyTorch's A3C
 examples. They start from a fork server (:func:`worker_context`), fresh as ``spawn`` would start
-them but without importing torch again each. The global step counter T is a shared integer, and so is the number of
-updates that the workers made (Adam's step count must equal it: its state is shared too).
+them but without each importing torch again. The global step counter T is a shared integer, and
+so is the number of updates that the workers made (Adam's step count must equal it: its state is
+shared too).
 """
 
 from __future__ import annotations
