@@ -32,10 +32,11 @@ SLOWEST_FIRST = (
     "tests/test_ray_backend.py::test_a_smoke_sweep_on_ray",
     "tests/test_notebooks.py::test_notebook_runs_at_smoke",
 )
-"""Minutes each, longest first: the two test processes (pyproject's ``-n 2 --dist load``) take the
-next test from one queue as they finish one, so each of these starts as soon as a process is free
-and they end near together (31 s apart in a whole run). Split into halves up front
-(``worksteal``), all of them fell to one process, which ran them one after another."""
+"""Minutes each, longest first: the two test processes (pyproject's ``-n 2 --dist load``) draw from
+one queue, each holding the test it runs and the next (the first two went to one process, the
+next two to the other), so these start as soon as a process is free and the processes end near
+together (31 s and 23 s apart in two whole runs). Split into halves up front (``worksteal``), all
+of them fell to one process, which ran them one after another."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
