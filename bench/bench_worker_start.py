@@ -5,14 +5,13 @@ server of :func:`reacher.learning.algorithms.workers.worker_context`.
 
 Each round starts ``workers`` processes that import what a worker imports and report, and times
 them from the first start to the last report (the processes' exits are not counted). A spawned
-worker is a fresh interpreter that imports torch itself; the fork server imports it once, in
-its first round (shown apart), and forks every later worker from itself. Then one whole smoke
+worker is a fresh interpreter that imports torch itself; the fork server imports it once, as
+``worker_context()`` starts it (before the rounds), and forks every worker from itself. Then one whole smoke
 run of the distributed variant in worker processes (1 500 steps, two workers) with each.
 """
 
 import argparse
 import time
-import types
 
 import torch.multiprocessing as mp
 
@@ -39,7 +38,7 @@ def start_round(context, workers: int) -> float:
 
 
 def whole_run(context) -> float:
-    worker_module.mp = types.SimpleNamespace(get_context=lambda _: context)  # run_workers' context, for this run
+    worker_module.worker_context = lambda: context  # run_workers' context, for this run
     started = time.monotonic()
     train("distributed_ddpg", steps=1500, seed=0, workers=2, schedule="processes", progress=False, device="cpu")
     return time.monotonic() - started

@@ -90,7 +90,7 @@ def test_ctrl_c_or_sigterm_stops_the_sweep_and_its_processes(output, stop):
                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(psutil.Process(sweep.pid).children(recursive=True)) < 4:
-        time.sleep(0.1)  # the pool's process and the run's two workers (and the resource tracker)
+        time.sleep(0.1)  # the pool's process, its fork server and resource tracker, the run's workers
     time.sleep(1.0)
     os.kill(sweep.pid, stop)  # the parent only, as a Jupyter interrupt or `kill` does
     try:

@@ -166,14 +166,20 @@ def read_without_lock(value: Any) -> int:
 
 
 def worker_context() -> Any:
-    """The multiprocessing context of worker processes: ``forkserver``, whose server imports torch,
-    this package and the main module once, the first time a process starts workers, and forks each
-    worker from itself. A worker copies nothing of its parent (unlike ``fork``) and does not import
-    torch anew (unlike ``spawn``). Beside a one-core sweep on 2 cores (``bench/bench_worker_start.py``):
-    16 workers ready in 9–10 s against 50–70 s spawned, a smoke run of two workers 11–12 s against
-    21–23 s."""
+    """The multiprocessing context of worker processes: ``forkserver``. Its server, started the
+    first time a process starts workers, imports torch and this package once and forks each worker
+    from itself: a new process that copies nothing of its parent (unlike ``fork``) and does not
+    import torch anew (unlike ``spawn``). The server keeps the environment it started with (the
+    workers read no variable of it). Beside a one-core sweep on 2 cores
+    (``bench/bench_worker_start.py``): 16 workers ready in 9–10 s against 50–70 s spawned, a smoke
+    run of two workers 11–12 s against 21–23 s."""
     context = mp.get_context("forkserver")
-    context.set_forkserver_preload(["__main__", "reacher.learning.algorithms"])
+    context.set_forkserver_preload(["reacher.learning.algorithms"])
+    # the server's start (seconds of imports) with a process that does nothing: an interrupt then
+    # leaves behind no forked worker that no parent watches
+    idle = context.Process(target=time.sleep, args=(0,))
+    idle.start()
+    idle.join()
     return context
 
 
