@@ -6,8 +6,8 @@ server of :func:`reacher.learning.algorithms.workers.worker_context`.
 Each round starts ``workers`` processes that import what a worker imports and report, and times
 them from the first start to the last report (the processes' exits are not counted). A spawned
 worker is a fresh interpreter that imports torch itself; the fork server imports it once, as
-``worker_context()`` starts it (before the rounds), and forks every worker from itself. Then one whole smoke
-run of the distributed variant in worker processes (1 500 steps, two workers) with each.
+``worker_context()`` starts it (before the rounds), and forks every worker from itself. Then one
+whole smoke run of the distributed variant in worker processes (1 500 steps, two workers) with each.
 """
 
 import argparse

@@ -170,9 +170,9 @@ def worker_context() -> Any:
     first time a process starts workers, imports torch and this package once and forks each worker
     from itself: a new process that copies nothing of its parent (unlike ``fork``) and does not
     import torch anew (unlike ``spawn``). The server keeps the environment it started with (the
-    workers read no variable of it). Beside a one-core sweep on 2 cores
-    (``bench/bench_worker_start.py``): 16 workers ready in 9–10 s against 50–70 s spawned, a smoke
-    run of two workers 11–12 s against 21–23 s."""
+    workers read no variable of it). Beside a two-process sweep on 2 cores
+    (``bench/bench_worker_start.py``): 16 workers ready in 10.2–10.5 s against 56–57 s spawned, a
+    smoke run of two workers 11.3 s against 20.8 s."""
     context = mp.get_context("forkserver")
     context.set_forkserver_preload(["reacher.learning.algorithms"])
     # the server's start (seconds of imports) with a process that does nothing: an interrupt then
