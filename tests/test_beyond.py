@@ -102,6 +102,8 @@ def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method
                                  progress=False, max_episode_steps=100, checkpoint_every_steps=300)
     assert first.num_timesteps == 600 and len(record) >= 6 and record["step"].max() <= 600
     assert load_checkpoint(tmp_path / "run.pt")["step"] == 600
+    # the preallocated 1 M transitions, mostly zeros, pickled raw would make it 59 MB
+    assert (tmp_path / "run.pt").stat().st_size < 15e6
     resumed, longer, _ = train_sb3(method, "reacher/PlanarReacher-v0", 900, checkpoint=tmp_path / "run.pt",
                                    progress=False, max_episode_steps=100, checkpoint_every_steps=300)
     assert resumed.num_timesteps == 900 and resumed.replay_buffer.size() == 900

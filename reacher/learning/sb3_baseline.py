@@ -94,7 +94,8 @@ SB3_SETTINGS: dict[str, str] = {
 }
 """What each one runs with, as its table row states it."""
 SB3_CHUNK_STEPS = 10_000
-"""Steps between checkpoints of an SB3 training (model and replay memory, a few MB)."""
+"""Steps between checkpoints of an SB3 training (model and replay memory, a few MB: the memory is
+gzip'd, for SB3 preallocates all its 1 M transitions and pickles them, 59 MB of mostly zeros)."""
 
 
 class EpisodeLog(gym.Wrapper):
@@ -152,6 +153,7 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
     ``checkpoint`` goes on from it (the episode it cut starts anew; the run is seeded but not
     reproducible across a resumption). Returns (the model, the learning record as
     ``train(...).record`` has it, the training's wall time)."""
+    import gzip
     import io
 
     import pandas as pd
@@ -171,7 +173,7 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
         model = sb3_model(method, env, seed, device)
     else:  # (its action noise and every setting come back with it)
         model = cls.load(io.BytesIO(saved["model"]), env=env, device=device)
-        model.load_replay_buffer(io.BytesIO(saved["replay"]))
+        model.load_replay_buffer(io.BytesIO(gzip.decompress(saved["replay"])))
     bar = tqdm(total=steps, initial=min(model.num_timesteps, steps), desc=SB3_ALGORITHMS[method], unit="step",
                disable=not progress)
     try:
@@ -183,7 +185,7 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
                 model.save(model_bytes)
                 model.save_replay_buffer(replay_bytes)
                 save_checkpoint(checkpoint, {"method": method, "env_id": env_id, "model": model_bytes.getvalue(),
-                                             "replay": replay_bytes.getvalue(), "records": [list(r) for r in records],
+                                             "replay": gzip.compress(replay_bytes.getvalue(), compresslevel=1), "records": [list(r) for r in records],
                                              "step": env.step_count, "wall_time": env.elapsed()})
     finally:
         bar.close()
