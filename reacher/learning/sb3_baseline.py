@@ -94,8 +94,9 @@ SB3_SETTINGS: dict[str, str] = {
 }
 """What each one runs with, as its table row states it."""
 SB3_CHUNK_STEPS = 10_000
-"""Steps between checkpoints of an SB3 training (model and replay memory, a few MB: the memory is
-gzip'd, for SB3 preallocates all its 1 M transitions and pickles them, 59 MB of mostly zeros)."""
+"""Steps between checkpoints of an SB3 training (model and replay memory: 8-10 MB for SAC up to
+60 000 steps, the memory gzip'd; SB3 preallocates all its 1 M transitions and pickles them, 59 MB of
+mostly zeros)."""
 
 
 class EpisodeLog(gym.Wrapper):
