@@ -150,6 +150,19 @@ def test_finished_runs_are_read_not_rerun_unless_forced(output):
     assert load_records("reference_jacobian", other)[0]["tests"][0]["episodes"] == 7
 
 
+def test_each_sweep_writes_where_its_caller_says_at_the_time(tmp_path, monkeypatch):
+    """The pool's processes fork from a server that keeps the environment and folder it started
+    with (the first sweep of this test process, maybe another test's); each sweep's runs take the
+    caller's as they are at that sweep: its ``REACHER_OUTPUT``, relative to its folder here."""
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path / "first"))
+    run_experiments("reference_jacobian", "smoke", progress=False)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("REACHER_OUTPUT", "second")
+    run_experiments("reference_jacobian", "smoke", progress=False)
+    for folder in ("first", "second"):
+        assert len(list((tmp_path / folder / "results" / "smoke" / "reference_jacobian").glob("*.json"))) == 1
+
+
 def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
     assert record["config"]["steps"] == SMOKE.physical_steps and record["seed"] == SMOKE.seed

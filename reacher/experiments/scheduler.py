@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import concurrent.futures as futures
 import math
-import multiprocessing
 import os
 import signal
 import time
@@ -18,6 +17,7 @@ from reacher.experiments.execution import compute_and_save
 from reacher.experiments.ray_backend import run_on_ray
 from reacher.experiments.records import load_records
 from reacher.experiments.runs import RunSpec, experiment, readiness, run_specs
+from reacher.learning.algorithms.workers import worker_context
 from reacher.profiles import Profile, get_profile
 
 
@@ -25,9 +25,14 @@ class ExperimentError(RuntimeError):
     """Some runs failed; every other run's record was written."""
 
 
-def _interruptible() -> None:
-    """Pool initialiser: SIGINT raises KeyboardInterrupt in a run even where the sweep was started
-    with SIGINT ignored (a background job), so that :func:`_stop` lets trainings checkpoint."""
+def _prepare_pool_process(environment: dict[str, str], folder: str) -> None:
+    """Pool initialiser. The process is forked from a server that keeps the environment and folder
+    it started with: the run gets the parent's as they are now (``REACHER_OUTPUT``, say). SIGINT
+    raises KeyboardInterrupt in a run even where the sweep was started with SIGINT ignored (a
+    background job), so that :func:`_stop` lets trainings checkpoint."""
+    os.environ.clear()
+    os.environ.update(environment)
+    os.chdir(folder)
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
@@ -58,7 +63,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     :param processes: size of the process pool (default: one per core); with ``backend="ray"`` and
         no ``address``, the CPUs of the local Ray instance started for the sweep
     :param force: rerun finished runs too (their records are replaced when the new ones finish)
-    :param backend: ``"pool"`` (spawned processes on this machine) or ``"ray"`` (Ray tasks, on a
+    :param backend: ``"pool"`` (processes on this machine, forked from a fresh server) or ``"ray"`` (Ray tasks, on a
         local instance or on the cluster at ``address``; see :func:`run_on_ray`)
     :param address: a Ray cluster's address (``"HOST:PORT"`` or ``"auto"``), for ``backend="ray"``
     :param core_hours: compute missing runs only as long as their estimated cost
@@ -101,8 +106,10 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     running: dict[futures.Future, RunSpec] = {}
 
     def new_pool() -> futures.ProcessPoolExecutor:
-        return futures.ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"),
-                                           initializer=_interruptible)
+        # forked from the server that imported torch and the runner once, not spawned: a spawned
+        # process imported them anew for every pool (bench/bench_worker_start.py)
+        return futures.ProcessPoolExecutor(processes, mp_context=worker_context(("reacher.experiments.execution",)),
+                                           initializer=_prepare_pool_process, initargs=(dict(os.environ), os.getcwd()))
 
     pool, broken = new_pool(), False
     try:

@@ -165,16 +165,18 @@ def read_without_lock(value: Any) -> int:
     return value.get_obj().value
 
 
-def worker_context() -> Any:
+def worker_context(preload: tuple[str, ...] = ()) -> Any:
     """The multiprocessing context of worker processes: ``forkserver``. Its server, started the
-    first time a process starts workers, imports torch and this package once and forks each worker
-    from itself: a new process that copies nothing of its parent (unlike ``fork``) and does not
-    import torch anew (unlike ``spawn``). The server keeps the environment it started with (the
-    workers read no variable of it). Beside a two-process sweep on 2 cores
-    (``bench/bench_worker_start.py``): 16 workers ready in 10.2–10.5 s against 56–57 s spawned, a
-    smoke run of two workers 11.3 s against 20.8 s."""
+    first time a process asks for it, imports torch, this package and ``preload`` once and forks
+    each worker from itself: a new process that copies nothing of its parent (unlike ``fork``) and
+    does not import torch anew (unlike ``spawn``). The first call's ``preload`` holds for the
+    server's life. The server keeps the environment and folder it started with (the workers read
+    no variable of it; the experiment runner's pool hands its processes the parent's). Beside a
+    two-process sweep on 2 cores (``bench/bench_worker_start.py``): 16 workers ready in
+    10.2–10.5 s against 56–57 s spawned, a smoke run of two workers 11.3 s against 20.8 s."""
     context = mp.get_context("forkserver")
-    context.set_forkserver_preload(["reacher.learning.algorithms"])
+    # torch._dynamo: torch imports it at a process' first optimiser step, seconds on these cores
+    context.set_forkserver_preload(["reacher.learning.algorithms", "torch._dynamo", *preload])
     # the server's start (seconds of imports) with a process that does nothing: an interrupt then
     # leaves behind no forked worker that no parent watches
     idle = context.Process(target=time.sleep, args=(0,))
