@@ -306,6 +306,26 @@ def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and
     assert shown is full and {r["profile"] for r in records["physical_ddpg"]} == {"full"}
 
 
+def test_a_section_without_runs_it_may_not_compute_names_them(tmp_path, monkeypatch):
+    """``records_or_quick`` where an experiment has no run and the notebook may not compute it
+    (its ``unasked_core_hours``; at quick, with an override that changes the run keys, say) raises
+    an error that names it and how to compute it, instead of handing the section an empty list."""
+    import shutil
+
+    from reacher.profiles import get_profile
+    from reacher.reporting.notebooks import records_or_quick
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    shutil.copytree(paths.ROOT / "results" / "quick" / "physical_ddpg", tmp_path / "results" / "quick" / "physical_ddpg",
+                    ignore=shutil.ignore_patterns("checkpoints"))
+    before = sorted(tmp_path.glob("results/*/*/*.json"))
+    for profile in (get_profile("quick", unasked_core_hours=0.001), get_profile("full")):
+        with pytest.raises(LookupError, match=r"no runs of \['physical_async_ddpg'\] at the 'quick' profile.*"
+                                              r"reacher.experiments run physical_async_ddpg --profile quick"):
+            records_or_quick(["physical_ddpg", "physical_async_ddpg"], profile, progress=False)
+    assert sorted(tmp_path.glob("results/*/*/*.json")) == before  # nothing computed
+
+
 def check_hybrid_tables(tables):
     """tab:experimentsHybrid's 7 rows with our spread beside the thesis' max (and its mean from its
     raw scores); every pretrained model's held-out errors; the RL speed on encoded pixels."""
