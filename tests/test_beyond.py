@@ -1,6 +1,8 @@
 """Beyond the thesis: inverting gradients at the action bounds, replay for the parallel variants
 (lockstep), and Stable-Baselines3's TD3 and SAC trained and resumed as our runs are."""
 
+import tempfile
+
 import numpy as np
 import pytest
 import torch
@@ -97,7 +99,8 @@ def test_replay_where_it_is_not_built_is_a_clear_error():
 
 
 @pytest.mark.parametrize("method", ["sb3_td3", "sb3_sac"])
-def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method, tmp_path):
+def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3's default logger makes its folders
     first, record, _ = train_sb3(method, "reacher/PlanarReacher-v0", 600, checkpoint=tmp_path / "run.pt",
                                  progress=False, max_episode_steps=100, checkpoint_every_steps=300)
     assert first.num_timesteps == 600 and len(record) >= 6 and record["step"].max() <= 600
@@ -112,6 +115,7 @@ def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method
     assert load_checkpoint(tmp_path / "run.pt")["step"] == 900
     with pytest.raises(ValueError, match=f"written by {method} on reacher/PlanarReacher-v0, not {method} on Pendulum-v1"):
         train_sb3(method, "Pendulum-v1", 1200, checkpoint=tmp_path / "run.pt", progress=False)
+    assert not list(tmp_path.glob("SB3-*"))  # a learn() per checkpoint, and no logger folder
 
 
 def test_a_row_reaches_only_below_the_best_constant_actions_steps_and_off_every_corner():

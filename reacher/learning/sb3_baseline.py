@@ -48,6 +48,14 @@ PENDULUM_TEST_EPISODES = 10
 """Test episodes of each implementation's deterministic policy on Pendulum-v1 (200 steps each)."""
 
 
+def silent_logger():
+    """An SB3 logger that writes nothing: SB3's default, even at ``verbose=0``, makes a folder
+    ``SB3-<time>`` in the temporary folder at every ``learn()``."""
+    from stable_baselines3.common.logger import Logger
+
+    return Logger(folder=None, output_formats=[])
+
+
 def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = PENDULUM_TEST_EPISODES):
     """Our DDPG and SB3's, matched, trained ``steps`` on ``Pendulum-v1``: their episode returns
     while learning and the mean return of their deterministic policies afterwards."""
@@ -62,6 +70,7 @@ def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = PENDULUM
     ours_test = evaluate_actor(ours.actor, "Pendulum-v1", episodes=test_episodes, seed=seed + 1000)
     model = sb3_ddpg("Pendulum-v1", hp, seed=seed)
     model.set_env(Monitor(model.get_env().envs[0].env))
+    model.set_logger(silent_logger())
     model.learn(steps)
     monitor = model.get_env().envs[0]
     sb3_curve = pd.DataFrame({"return": monitor.get_episode_rewards(), "step": np.cumsum(monitor.get_episode_lengths())})
@@ -175,6 +184,7 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
     else:  # (its action noise and every setting come back with it)
         model = cls.load(io.BytesIO(saved["model"]), env=env, device=device)
         model.load_replay_buffer(io.BytesIO(gzip.decompress(saved["replay"])))
+    model.set_logger(silent_logger())
     bar = tqdm(total=steps, initial=min(model.num_timesteps, steps), desc=SB3_ALGORITHMS[method], unit="step",
                disable=not progress)
     try:
