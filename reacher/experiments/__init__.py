@@ -12,9 +12,9 @@ run. ::
 or from a shell, ``python -m reacher.experiments run physical_ddpg --profile quick``.
 
 Runs go to a pool of processes, one per core by default, each forked from a server that imported
-torch and the runner once (fresh as spawned ones, without their seconds of imports); a run of a parallel variant in
-worker processes asks for as many cores as it has workers (at most the pool's) and runs when they
-are free, one in the lockstep schedule takes one core like any other run. Each
+torch and the runner once (fresh as spawned ones, without their seconds of imports); a run of a
+parallel variant in worker processes asks for as many cores as it has workers (at most the pool's)
+and runs when they are free, one in the lockstep schedule takes one core like any other run. Each
 finished run is written atomically at once; a training in progress checkpoints under
 ``checkpoints/`` beside the records, so a sweep that is interrupted (Ctrl-C, a killed process, a
 lost machine) and started again resumes the runs it was in and reruns nothing finished, unless

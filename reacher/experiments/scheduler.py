@@ -63,8 +63,8 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     :param processes: size of the process pool (default: one per core); with ``backend="ray"`` and
         no ``address``, the CPUs of the local Ray instance started for the sweep
     :param force: rerun finished runs too (their records are replaced when the new ones finish)
-    :param backend: ``"pool"`` (processes on this machine, forked from a fresh server) or ``"ray"`` (Ray tasks, on a
-        local instance or on the cluster at ``address``; see :func:`run_on_ray`)
+    :param backend: ``"pool"`` (processes on this machine, forked from a fresh server) or ``"ray"``
+        (Ray tasks, on a local instance or on the cluster at ``address``; see :func:`run_on_ray`)
     :param address: a Ray cluster's address (``"HOST:PORT"`` or ``"auto"``), for ``backend="ray"``
     :param core_hours: compute missing runs only as long as their estimated cost
         (:func:`protocol_cost`, from the quick records) adds up to at most this; the others are
