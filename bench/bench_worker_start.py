@@ -64,7 +64,7 @@ if __name__ == "__main__":
     parser.add_argument("--workers", type=int, nargs="+", default=[2, 16])
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    contexts = {"spawn": mp.get_context("spawn"), "forkserver": worker_module.worker_context(("reacher.experiments.execution",))}
+    contexts = {"spawn": mp.get_context("spawn"), "forkserver": worker_module.worker_context(scheduler.POOL_PRELOAD)}
     for workers in args.workers:
         for name, context in contexts.items():
             times = [start_round(context, workers) for _ in range(args.rounds)]

@@ -21,6 +21,10 @@ from reacher.learning.algorithms.workers import worker_context
 from reacher.profiles import Profile, get_profile
 
 
+POOL_PRELOAD = ("reacher.experiments.execution",)
+"""What the fork server imports for the pool beyond the workers' modules: what a run imports."""
+
+
 class ExperimentError(RuntimeError):
     """Some runs failed; every other run's record was written."""
 
@@ -108,7 +112,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     def new_pool() -> futures.ProcessPoolExecutor:
         # forked from the server that imported torch and the runner once, not spawned: a spawned
         # process imported them anew for every pool (bench/bench_worker_start.py)
-        return futures.ProcessPoolExecutor(processes, mp_context=worker_context(("reacher.experiments.execution",)),
+        return futures.ProcessPoolExecutor(processes, mp_context=worker_context(POOL_PRELOAD),
                                            initializer=_prepare_pool_process, initargs=(dict(os.environ), os.getcwd()))
 
     pool, broken = new_pool(), False

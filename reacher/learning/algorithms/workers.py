@@ -173,7 +173,8 @@ def worker_context(preload: tuple[str, ...] = ()) -> Any:
     server's life. The server keeps the environment and folder it started with (the workers read
     no variable of it; the experiment runner's pool hands its processes the parent's). Beside a
     two-process sweep on 2 cores (``bench/bench_worker_start.py``): 16 workers ready in
-    10.2–10.5 s against 56–57 s spawned, a smoke run of two workers 11.3 s against 20.8 s."""
+    10.2–10.5 s against 56–57 s spawned; a smoke run of two workers 7.4 s against 30.2 s spawned
+    (with ``torch._dynamo`` preloaded; 11.3 s against 20.8 s without, an earlier run)."""
     context = mp.get_context("forkserver")
     # torch._dynamo: torch imports it at a process' first optimiser step, seconds on these cores
     context.set_forkserver_preload(["reacher.learning.algorithms", "torch._dynamo", *preload])
