@@ -50,6 +50,12 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   at the thesis' budget one asynchronous seed in 2.5 fails such a bar, and the distributed
   variant's budget that reliably beats the corners lies between 200 000 and 1 600 000 steps, at
   15–30 minutes a run in lockstep on one core, beyond CI.
+- Would the lockstep schedule at least make these two tests cheaper, each seed exact and about a
+  minute? Not at this bar: at 30 000 steps with 4 workers in lockstep (``bench/learning_margin.py
+  distributed_ddpg --workers 4 --steps 30000 --seeds 0 1 2 3 4 5 6 7 --schedule lockstep``, beside
+  a sweep, 62–102 s a seed) 2 of 8 distributed seeds pass it, both at 0.380 / 652–654 (the (1, 1)
+  corner's level), and the other six end at 0.055–0.140 / 871–947 (the (1, −1) corner's or
+  random's). So the tests keep the process schedule, the thesis' own.
 
 That each update moves the networks the right way, on its schedule, with a shared optimiser, is
 checked without chance in ``test_algorithm_parts`` and ``test_parallel_ddpg``.
