@@ -75,6 +75,26 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(output):
     assert not list(output.glob("results/smoke/*/.*.tmp")), "a temporary file was left"
 
 
+def test_the_listing_counts_the_records_and_says_how_far_each_run_to_resume_got(output):
+    """``python -m reacher.experiments list``: per experiment the records found of those expected
+    and, for a run without a record, the steps its checkpoint holds (where a sweep resumes it)."""
+    run_experiments("reference_random", "smoke", processes=1, progress=False)
+    first = run_specs("physical_ddpg", SMOKE)[0]
+    config = first.config
+    # what an interrupted run leaves: its own checkpoint, part of the way
+    train(config["method"], config["env_id"], steps=600, seed=first.seed, device="cpu", progress=False,
+          checkpoint=first.checkpoint(), **config["hyperparameters"])
+    listing = subprocess.run([sys.executable, "-m", "reacher.experiments", "list", "--profile", "smoke"],
+                             env={**os.environ, "REACHER_OUTPUT": str(output)}, capture_output=True, text=True,
+                             check=True).stdout
+    lines = {line.split()[0]: line for line in listing.splitlines()}
+    assert list(lines) == list(EXPERIMENTS)
+    assert lines["reference_random"].endswith(" 1/1")
+    runs = len(run_specs("physical_ddpg", SMOKE))
+    assert lines["physical_ddpg"].endswith(f" 0/{runs}; 1 to resume: 600 of {config['steps']:,} steps")
+    assert lines["physical_async_ddpg"].endswith(f" 0/{len(run_specs('physical_async_ddpg', SMOKE))}")
+
+
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
 def test_ctrl_c_or_sigterm_stops_the_sweep_and_its_processes(output, stop):
     """SIGINT as a Jupyter interrupt sends it, SIGTERM as `kill` does: either stops the pool's runs

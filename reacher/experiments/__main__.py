@@ -9,9 +9,23 @@ import signal
 import sys
 
 from reacher.experiments.catalogue import EXPERIMENTS
-from reacher.experiments.runs import run_specs
+from reacher.experiments.runs import RunSpec, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
+from reacher.learning.checkpoints import load_checkpoint
 from reacher.profiles import get_profile
+
+
+def progress_so_far(spec: RunSpec) -> str | None:
+    """How far a run without a record got, as its checkpoint says (a sweep resumes it from there):
+    ``"130,000 of 200,000 steps"``; None where it has no checkpoint."""
+    # the run's own checkpoint; before it exists, the one of its early stage (the diagnostics' step)
+    saved = next((state for state in map(load_checkpoint, spec.checkpoints()) if state is not None), None)
+    if saved is None:
+        return None
+    for unit, total in (("step", "steps"), ("batches", "batches")):
+        if unit in saved:
+            return f"{saved[unit]:,} of {spec.config.get(total, '?'):,} {total}"
+    return "a checkpoint"
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -43,8 +57,10 @@ def main(argv: list[str] | None = None) -> None:
         for name, declared in EXPERIMENTS.items():
             specs = run_specs(declared, profile, args.device)
             found = sum(spec.path().exists() for spec in specs)
+            resumed = [where for spec in specs if not spec.path().exists() and (where := progress_so_far(spec))]
             print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
-                  f"{declared.thesis_section}) {found}/{len(specs)}")
+                  f"{declared.thesis_section}) {found}/{len(specs)}"
+                  + (f"; {len(resumed)} to resume: {', '.join(resumed)}" if resumed else ""))
         return
     # `kill`, a cluster's scheduler or a session's end sends SIGTERM: stop the pool's runs as Ctrl-C does,
     # or its processes go on computing the runs in progress and those queued behind them
