@@ -23,8 +23,8 @@ def progress_so_far(spec: RunSpec) -> str | None:
     if saved is None:
         return None
     for unit, total in (("step", "steps"), ("batches", "batches")):
-        if unit in saved:
-            return f"{saved[unit]:,} of {spec.config.get(total, '?'):,} {total}"
+        if unit in saved and total in spec.config:
+            return f"{saved[unit]:,} of {spec.config[total]:,} {total}"
     return "a checkpoint"
 
 
