@@ -97,8 +97,10 @@ def test_the_listing_counts_the_records_and_says_how_far_each_run_to_resume_got(
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
 def test_ctrl_c_or_sigterm_stops_the_sweep_and_its_processes(output, stop):
-    """SIGINT as a Jupyter interrupt sends it, SIGTERM as `kill` does: either stops the pool's runs
-    (before SIGTERM was handled, a killed sweep's pool process went on with its run and the next)."""
+    """SIGINT as Ctrl-C or `kill -INT` sends it, SIGTERM as `kill` does: either stops the pool's runs,
+    also in a sweep started as a script's background job, with SIGINT ignored (before SIGTERM was
+    handled, a killed sweep's pool process went on with its run and the next; before SIGINT's handler
+    was set, such a sweep ignored `kill -INT`)."""
     import psutil
 
     sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", "physical_distributed_ddpg",
@@ -106,8 +108,8 @@ def test_ctrl_c_or_sigterm_stops_the_sweep_and_its_processes(output, stop):
                               "--set", 'parallel_schedule="processes"'],  # smoke's own is lockstep: no workers
                              env={**os.environ, "REACHER_OUTPUT": str(output)}, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, start_new_session=True,
-                             # a shell's background job ignores SIGINT, and its children inherit that
-                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                             # as a script's `cmd &` starts it: SIGINT ignored
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(psutil.Process(sweep.pid).children(recursive=True)) < 4:
         time.sleep(0.1)  # the pool's process, its fork server and resource tracker, the run's workers

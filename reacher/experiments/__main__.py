@@ -65,6 +65,8 @@ def main(argv: list[str] | None = None) -> None:
     # `kill`, a cluster's scheduler or a session's end sends SIGTERM: stop the pool's runs as Ctrl-C does,
     # or its processes go on computing the runs in progress and those queued behind them
     signal.signal(signal.SIGTERM, _interrupt)
+    # a shell script's `cmd &` starts it with SIGINT ignored: `kill -INT` stops it as Ctrl-C does all the same
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         overrides = {}
         for item in args.set:
