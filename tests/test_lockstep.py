@@ -6,7 +6,6 @@ import os
 import signal
 import threading
 
-import numpy as np
 import pytest
 import torch
 
@@ -21,9 +20,9 @@ COLUMNS = ["episode", "success", "return", "length", "step", "worker"]  # the re
 VARIANTS = ["distributed_ddpg", "async_ddpg"]
 
 
-def assert_same_networks(a: torch.nn.Module, b: torch.nn.Module, atol: float = 0.0) -> None:
+def assert_same_networks(a: torch.nn.Module, b: torch.nn.Module) -> None:
     for (name, pa), pb in zip(a.named_parameters(), b.parameters()):
-        torch.testing.assert_close(pa, pb, rtol=0, atol=atol, msg=name)
+        torch.testing.assert_close(pa, pb, rtol=0, atol=0, msg=name)
 
 
 @pytest.mark.parametrize("algorithm", VARIANTS)
@@ -43,24 +42,23 @@ def test_the_same_seed_twice_gives_identical_actors_and_records(algorithm):
 @pytest.mark.parametrize("algorithm", VARIANTS)
 @pytest.mark.parametrize("env_id", ["reacher/PlanarReacher-v0", "reacher/PixelPlanarReacher-v0"])
 def test_with_one_worker_the_lockstep_schedule_is_the_process_schedule(algorithm, env_id, tmp_path):
-    """The same episodes (lengths, outcomes, steps; returns within 1e-6, the float32 rounding of a
-    batch of one against a single observation: on physical states they are equal), the same
-    number of updates and the same networks after them within 1e-6."""
+    """The same episodes, the same number of updates and the same networks after them, to the bit:
+    one worker in lockstep computes what one worker process does. (On frames this holds because the
+    conv front gives every input one memory layout; without that, the process schedule's float
+    frames and the lockstep's uint8 batch took two oneDNN kernels on AVX-512, 6e-4 apart by 300 steps.)"""
     steps = 2_000 if env_id.endswith("PlanarReacher-v0") and "Pixel" not in env_id else 300
     kwargs = dict(steps=steps, seed=3, workers=1, max_episode_steps=60, progress=False, device="cpu")
     lockstep = train(algorithm, env_id, schedule="lockstep", checkpoint=tmp_path / "lockstep.pt", **kwargs)
     processes = train(algorithm, env_id, schedule="processes", checkpoint=tmp_path / "processes.pt", **kwargs)
     assert len(lockstep.record) >= 4
-    exact = [c for c in COLUMNS if c != "return"]
-    assert lockstep.record[exact].equals(processes.record[exact])
-    np.testing.assert_allclose(lockstep.record["return"], processes.record["return"], rtol=0, atol=1e-6)
-    assert_same_networks(lockstep.actor, processes.actor, atol=1e-6)
-    assert_same_networks(lockstep.critic, processes.critic, atol=1e-6)
+    assert lockstep.record[COLUMNS].equals(processes.record[COLUMNS])
+    assert_same_networks(lockstep.actor, processes.actor)
+    assert_same_networks(lockstep.critic, processes.critic)
     a, b = load_checkpoint(tmp_path / "lockstep.pt"), load_checkpoint(tmp_path / "processes.pt")
     assert a["updates"] == b["updates"] >= steps // 5
     for name in ("actor_target", "critic_target"):
         for key, value in a["networks"][name].items():
-            torch.testing.assert_close(value, b["networks"][name][key], rtol=0, atol=1e-6)
+            torch.testing.assert_close(value, b["networks"][name][key], rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("algorithm", ["distributed_ddpg"])

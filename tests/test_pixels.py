@@ -6,9 +6,11 @@ import pytest
 import torch
 
 from reacher.learning.algorithms.drq_ddpg import random_shift
+from reacher.learning.networks import ConvFront
 from reacher.profiles import StateModelConfig
 from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain
 from reacher.learning.training import train
+from reacher.registry import make_env
 
 pytestmark = pytest.mark.usefixtures("no_orphans")
 
@@ -73,6 +75,22 @@ def test_random_shift_moves_each_frame_by_at_most_its_padding():
     assert (rows - 30).abs().max() <= 4 and (columns - 20).abs().max() <= 4
     assert len(set(zip(rows.tolist(), columns.tolist()))) > 20  # offsets differ from frame to frame
     assert torch.equal(random_shift(frames, torch.Generator(), pad=0), frames.float())
+
+
+def test_the_conv_front_gives_the_same_features_for_a_frame_however_it_is_passed(one_thread):
+    """uint8 or float, alone or as a batch of one: bit for bit the same features. The process
+    schedule acts on one float frame, the lockstep schedule on a uint8 batch; before the front fixed
+    the layout these took different oneDNN kernels on AVX-512 and came out 2e-10 apart."""
+    env = make_env("reacher/PixelPlanarReacher-v0", 60)
+    frame, _ = env.reset(seed=3)
+    front = ConvFront(env.observation_space.shape)
+    with torch.no_grad():
+        single = front(torch.as_tensor(frame, dtype=torch.float32))
+        for passed in (torch.as_tensor(frame), torch.as_tensor(frame[None])[0], torch.as_tensor(frame[None]),
+                       torch.as_tensor(frame[None], dtype=torch.float32)):
+            features = front(passed)
+            assert torch.equal(features.reshape(single.shape), single), (passed.dtype, tuple(passed.shape))
+    assert single.shape == (front.features,) and single.abs().sum() > 0
 
 
 def test_the_baseline_learns_from_frames_and_resumes_exactly(tmp_path, one_thread):

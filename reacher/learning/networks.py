@@ -51,7 +51,10 @@ class ConvFront(nn.Module):
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         single = frames.dim() == 3
         x = (frames.unsqueeze(0) if single else frames).permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
-        features = self.net(x)
+        # One layout whatever came in: with one channel, a uint8 and a float frame give strides that
+        # differ in the size-1 dimension only, yet oneDNN takes another convolution kernel for each (on
+        # AVX-512, results 2e-10 apart that Adam grew to 6e-4 in 300 steps of the lockstep test).
+        features = self.net(x.clone(memory_format=torch.contiguous_format))
         return features[0] if single else features
 
 
