@@ -43,9 +43,9 @@ def test_the_same_seed_twice_gives_identical_actors_and_records(algorithm):
 @pytest.mark.parametrize("env_id", ["reacher/PlanarReacher-v0", "reacher/PixelPlanarReacher-v0"])
 def test_with_one_worker_the_lockstep_schedule_is_the_process_schedule(algorithm, env_id, tmp_path):
     """The same episodes, the same number of updates and the same networks after them, to the bit:
-    one worker in lockstep computes what one worker process does. (On frames this holds because the
-    conv front gives every input one memory layout; without that, the process schedule's float
-    frames and the lockstep's uint8 batch took two oneDNN kernels on AVX-512, 6e-4 apart by 300 steps.)"""
+    one worker in lockstep computes what one worker process does (on frames too: the process
+    schedule's float frame and the lockstep's uint8 batch reach the convolutions in one layout,
+    ``tests/test_pixels.py``)."""
     steps = 2_000 if env_id.endswith("PlanarReacher-v0") and "Pixel" not in env_id else 300
     kwargs = dict(steps=steps, seed=3, workers=1, max_episode_steps=60, progress=False, device="cpu")
     lockstep = train(algorithm, env_id, schedule="lockstep", checkpoint=tmp_path / "lockstep.pt", **kwargs)
