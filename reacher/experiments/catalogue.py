@@ -9,7 +9,7 @@ from typing import Any
 
 from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
 from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
-from reacher.profiles import Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
+from reacher.profiles import PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
 
 
 PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
@@ -29,8 +29,12 @@ BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
            "sb3": ("physical_runs", "sb3_steps", "training_workers"),
            "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
-           "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers")}
+           "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers"),
+           "pixel_learner": ("pixel_learner_runs", "pixel_learner_steps", "training_workers"),
+           "pixel_ablation": ("pixel_ablation_runs", "pixel_ablation_steps", "training_workers")}
 """The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for."""
+PIXEL_BUDGETS = ("pixel_learner", "pixel_ablation")
+"""The budgets of the pixel learner beyond the thesis, whose runs keep a learning curve."""
 
 
 @dataclass(frozen=True)
@@ -65,9 +69,12 @@ class Experiment:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
         if self.method in LEARNERS:
             runs, steps, workers = (getattr(profile, field) for field in BUDGETS[self.budget])
-            test_episodes = profile.endtoend_test_episodes if self.budget == "endtoend" else profile.test_episodes
+            pixels = self.budget in ("endtoend", *PIXEL_BUDGETS)
+            test_episodes = profile.endtoend_test_episodes if pixels else profile.test_episodes
             protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
                         "diagnostic_steps": profile.diagnostic_steps}
+            if self.budget in PIXEL_BUDGETS:  # a learning curve: tests and diagnostics along the way
+                protocol.update(curve_points=profile.curve_points, curve_episodes=profile.test_episodes)
             overrides = dict(self.hyperparameters)
             if ALGORITHMS[self.method].parallel:
                 protocol["workers"] = overrides["workers"] = workers
@@ -204,6 +211,25 @@ its grey frames only) with two conv layers in front of actor and critic
 for _method, _label in ENDTOEND.items():
     EXPERIMENTS[f"endtoend_{_method}"] = Experiment(f"endtoend_{_method}", _label, _method, PIXELS, "6.3",
                                                     budget="endtoend")
+
+PIXEL_BEYOND = "6.3, beyond the thesis"
+"""The section of the pixel learner that reaches and of its ablation."""
+EXPERIMENTS["endtoend_shared_encoder_ddpg"] = Experiment(
+    "endtoend_shared_encoder_ddpg", "end-to-end shared-encoder DDPG", "shared_encoder_ddpg", PIXELS, PIXEL_BEYOND,
+    hyperparameters=tuple(PIXEL_LEARNER.items()), budget="pixel_learner")
+PIXEL_ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
+    "full": ("all of it", {}),
+    "separate": ("separate fronts (the actor's trained through ∂Q/∂a, as the thesis')", {"encoder": "separate"}),
+    "no_trunk": ("no LayerNorm + tanh trunk", {"trunk_features": 0}),
+    "one_step": ("one-step returns", {"n_step": 1}),
+    "no_shift": ("no random shifts", {"augmentation_pad": 0}),
+}
+"""The ablation of the pixel learner at a short budget: cell → (label, what it turns off in
+:data:`reacher.profiles.PIXEL_LEARNER`)."""
+for _cell, (_label, _changes) in PIXEL_ABLATION.items():
+    EXPERIMENTS[f"pixel_ablation_{_cell}"] = Experiment(
+        f"pixel_ablation_{_cell}", _label, "shared_encoder_ddpg", PIXELS, "6.3, ablation",
+        hyperparameters=tuple({**PIXEL_LEARNER, **_changes}.items()), budget="pixel_ablation")
 
 ABLATION_BASE: dict[str, Any] = {"actor_output": "tanh", "stored_action": "clipped", "ou_reset": "zero", "ou_dt": 0.01,
                                  "actor_delay_steps": 0}

@@ -14,9 +14,13 @@ import numpy as np
 
 from reacher import paths
 from reacher.paths import write_atomic
-from reacher.experiments.catalogue import LEARNERS, PLANAR, SB3_LEARNERS
+from reacher.experiments.catalogue import ENCODED, LEARNERS, PIXELS, PLANAR, SB3_LEARNERS
 from reacher.experiments.runs import RunSpec, evaluation_seed
 from reacher.profiles import StateModelConfig
+
+CHECKPOINT_SECONDS = 120.0
+"""Seconds between a training's checkpoints: what a killed run loses at most. A pixel run's replay
+memory of frames makes its checkpoint up to 0.8 GB; written every 30 s it cost seconds each time."""
 
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
 """Whose versions a record names."""
@@ -167,28 +171,75 @@ def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     return {"model": str(path), "background_noise": spec.config["background_noise"], "device": spec.config["device"]}, link
 
 
-def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[Any, dict[str, dict]]:
-    """Train a DDPG run on the planar reacher up to its diagnostic step, diagnose its actor and critic
-    (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`), go on to its last step from
-    there and diagnose again. The early stage keeps a checkpoint of its own until the run is
-    written, so that a resumed run diagnoses the same early networks."""
-    from reacher.learning.algorithms.diagnostics import policy_diagnostics
-    from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
-    from reacher.learning.training import train
+def probe_observations(env_id: str, env_kwargs: dict, states: Any) -> Any:
+    """The diagnostics' probe states as a run's actor sees them: the states themselves on the planar
+    reacher, its frames on the pixel reacher, a state model's codes of its frames on the encoded
+    one; None on the other environments (their arms have other kinematics)."""
+    from reacher.learning.algorithms.diagnostics import probe_frames
 
-    config = spec.config
-    kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, **config["hyperparameters"]}
+    if env_id == PLANAR:
+        return states
+    if env_id == PIXELS:
+        return probe_frames(states)
+    if env_id == ENCODED:
+        import torch
+
+        from reacher.representations import load_state_model
+
+        model = load_state_model(env_kwargs["model"], "cpu")
+        with torch.no_grad():
+            return model.encode(probe_frames(states, env_kwargs["background_noise"]))
+    return None
+
+
+def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[Any, dict[str, Any]]:
+    """Train a DDPG run in stages: up to its diagnostic step, then (where its protocol asks for
+    ``curve_points``) at evenly spaced steps, then to its last step; after each stage its actor and
+    critic are diagnosed (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`, on
+    the probe states as the actor observes them), and at the curve's points also tested on the first
+    ``curve_episodes`` episodes of its test. Each stage goes on from the last one's checkpoint; the
+    early stage keeps a checkpoint of its own until the run is written, so that a resumed run
+    diagnoses the same early networks."""
+    from reacher.learning.algorithms.diagnostics import policy_diagnostics, probe_states
+    from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+    from reacher.learning.evaluation import evaluate_policy
+    from reacher.learning.training import ActorPolicy, train
+
+    config, env_kwargs = spec.config, env_kwargs or {}
+    kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, "env_kwargs": env_kwargs,
+              "checkpoint_every": CHECKPOINT_SECONDS, **config["hyperparameters"]}
     checkpoint, early_checkpoint = spec.checkpoints()
-    if config["env_id"] != PLANAR:  # the diagnostics need the planar arm's kinematics
-        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint,
-                     env_kwargs=env_kwargs, **kwargs), {}
+    states = probe_states()
+    observations = probe_observations(config["env_id"], env_kwargs, states)
+    if observations is None:
+        return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs), {}
+
+    def diagnosed(result: Any) -> dict[str, Any]:
+        return {"step": result.steps, **policy_diagnostics(result.actor, result.critic, states, observations)}
+
     early_steps = min(config["diagnostic_steps"], config["steps"])
     early = train(config["method"], config["env_id"], steps=early_steps, checkpoint=early_checkpoint, **kwargs)
-    diagnostics = {"early": {"step": early_steps, **policy_diagnostics(early.actor, early.critic)}}
+    diagnostics: dict[str, Any] = {"early": diagnosed(early)}
     if not checkpoint.exists():
         save_checkpoint(checkpoint, load_checkpoint(early_checkpoint))
+    points = config.get("curve_points", 0)
+    curve = []
+    for step in [config["steps"] * (i + 1) // points for i in range(points - 1)] if points else []:
+        if step <= early_steps:
+            continue
+        stage = train(config["method"], config["env_id"], steps=step, checkpoint=checkpoint, **kwargs)
+        test = evaluate_policy(ActorPolicy(stage.actor), config["env_id"], episodes=config["curve_episodes"],
+                               seed=evaluation_seed(spec.seed, 0), **env_kwargs)
+        order = np.argsort(test.env_index, kind="stable")
+        curve.append({**diagnosed(stage), "test_seed": evaluation_seed(spec.seed, 0), "episodes": test.episodes,
+                      "success_rate": test.success_rate, "mean_steps": test.mean_steps,
+                      "training_wall_time": stage.wall_time,
+                      "episode_steps": [int(n) for n in np.asarray(test.lengths)[order]],
+                      "episode_successes": [bool(x) for x in np.asarray(test.successes)[order]]})
     result = train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs)
-    diagnostics["final"] = {"step": config["steps"], **policy_diagnostics(result.actor, result.critic)}
+    diagnostics["final"] = diagnosed(result)
+    if points:
+        diagnostics["curve"] = curve
     return result, diagnostics
 
 

@@ -7,8 +7,10 @@ U(±1/√fan_in); the final layers are drawn from U(±3·10⁻³). Sizes come fr
 :class:`reacher.profiles.Hyperparameters`.
 
 From pixels (thesis 6.3, end to end) two convolutional layers replace the state input of both
-actor and critic (:class:`ConvFront`, sizes :class:`reacher.profiles.PixelNetworkConfig`);
-:func:`actor_and_critic` builds the pair an observation space asks for.
+actor and critic (:class:`ConvFront`, sizes ``Hyperparameters.conv_layers``);
+:func:`actor_and_critic` builds the pair an observation space asks for. Beyond the thesis, the
+pixel learner's parts (:class:`Trunk`, :class:`ActorHead`, :class:`CriticHead`) sit on one
+shared front (:class:`reacher.learning.algorithms.SharedEncoderDDPG`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import torch
 from gymnasium import spaces
 from torch import nn
 
-from reacher.profiles import CHOICES, Hyperparameters, PixelNetworkConfig
+from reacher.profiles import CHOICES, Hyperparameters
 
 FINAL_LAYER_INIT = 3e-3
 
@@ -35,27 +37,87 @@ def _final_layer(inputs: int, outputs: int) -> nn.Linear:
 
 class ConvFront(nn.Module):
     """Frames on the 0–255 scale, (N, H, W, C) or one (H, W, C), uint8 or float → features
-    (N, features) or (features,): convolutions with ReLU and 'same' padding, then a flatten."""
+    (N, features) or (features,): convolutions ``layers`` = ((filters, kernel, stride), ...) with
+    ReLU and 'same' padding (kernel // 2), then a flatten. The frames are scaled to x/255, or to
+    x/255 − 0.5 with ``centred``."""
 
-    def __init__(self, frame_shape: Sequence[int], config: PixelNetworkConfig = PixelNetworkConfig()) -> None:
+    def __init__(self, frame_shape: Sequence[int], layers: Sequence[tuple[int, int, int]] = Hyperparameters.conv_layers,
+                 centred: bool = False) -> None:
         super().__init__()
         side, _, channels = frame_shape
-        layers: list[nn.Module] = []
-        for filters in config.conv_filters:
-            layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2), nn.ReLU()]
-            channels = filters
-            side = math.ceil(side / config.stride)
-        self.net = nn.Sequential(*layers, nn.Flatten())
+        modules: list[nn.Module] = []
+        for count, kernel, stride in layers:
+            modules += [nn.Conv2d(channels, count, kernel, stride, kernel // 2), nn.ReLU()]
+            channels = count
+            side = (side + 2 * (kernel // 2) - kernel) // stride + 1
+        self.net = nn.Sequential(*modules, nn.Flatten())
         self.features = channels * side * side
+        self.offset = 0.5 if centred else 0.0
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         single = frames.dim() == 3
         x = (frames.unsqueeze(0) if single else frames).permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+        if self.offset:
+            x = x - self.offset
         # One layout whatever came in: with one channel, a uint8 and a float frame give strides that
         # differ in the size-1 dimension only, yet oneDNN takes another convolution kernel for each (on
         # AVX-512, results 2e-10 apart that Adam grew to 6e-4 in 300 steps of the lockstep test).
         features = self.net(x.clone(memory_format=torch.contiguous_format))
         return features[0] if single else features
+
+
+def conv_front(frame_shape: Sequence[int], hp: Hyperparameters) -> ConvFront:
+    """The conv front ``hp`` describes."""
+    return ConvFront(frame_shape, hp.conv_layers, hp.centred_input)
+
+
+class Trunk(nn.Module):
+    """Features → Linear → ``size`` + LayerNorm + tanh (DrQ-v2's trunk); ``size=0``: the identity."""
+
+    def __init__(self, features: int, size: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(features, size), nn.LayerNorm(size), nn.Tanh()) if size else nn.Identity()
+        self.features = size or features
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features)
+
+
+def _mlp(inputs: int, hidden: Sequence[int], outputs: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for units in hidden:
+        layers += [nn.Linear(inputs, units), nn.ReLU()]
+        inputs = units
+    return nn.Sequential(*layers, _final_layer(inputs, outputs))
+
+
+class ActorHead(nn.Module):
+    """μ from encoder features: trunk → hidden layers → tanh."""
+
+    def __init__(self, features: int, action_dim: int, hp: Hyperparameters) -> None:
+        super().__init__()
+        self.trunk = Trunk(features, hp.trunk_features)
+        self.body = _mlp(self.trunk.features, hp.actor_hidden, action_dim)
+
+    def preactivation(self, features: torch.Tensor) -> torch.Tensor:
+        return self.body(self.trunk(features))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.preactivation(features))
+
+
+class CriticHead(nn.Module):
+    """Q from encoder features and an action: trunk, the action joined, hidden layers → 1;
+    ``twins`` such critics side by side (their values stacked first)."""
+
+    def __init__(self, features: int, action_dim: int, hp: Hyperparameters, twins: int = 1) -> None:
+        super().__init__()
+        self.trunk = Trunk(features, hp.trunk_features)
+        self.qs = nn.ModuleList(_mlp(self.trunk.features + action_dim, hp.critic_hidden, 1) for _ in range(twins))
+
+    def forward(self, features: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        joint = torch.cat([self.trunk(features), action], dim=-1)
+        return torch.stack([q(joint).squeeze(-1) for q in self.qs])
 
 
 class InvertingGradients(torch.autograd.Function):
@@ -99,10 +161,12 @@ class Actor(nn.Module):
         self.body = nn.Sequential(*layers)
         self.output = _final_layer(width, action_dim)
 
+    def preactivation(self, state: torch.Tensor) -> torch.Tensor:
+        """The output layer's values before its activation."""
+        return self.output(self.body(self.front(state) if self.front is not None else state))
+
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        if self.front is not None:
-            state = self.front(state)
-        action = self.output(self.body(state))
+        action = self.preactivation(state)
         if self.output_kind == "tanh":
             return torch.tanh(action)
         return InvertingGradients.apply(action) if self.output_kind == "inverting" else action
@@ -130,6 +194,31 @@ class Critic(nn.Module):
         return self.output(hidden).squeeze(-1)
 
 
+class EncodedActor(nn.Module):
+    """A pixel learner's μ as a policy: frames → its encoder → :class:`ActorHead`."""
+
+    def __init__(self, encoder: ConvFront, head: ActorHead) -> None:
+        super().__init__()
+        self.encoder, self.head = encoder, head
+
+    def preactivation(self, frames: torch.Tensor) -> torch.Tensor:
+        return self.head.preactivation(self.encoder(frames))
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.preactivation(frames))
+
+
+class EncodedCritic(nn.Module):
+    """A pixel learner's Q on frames: the encoder → :class:`CriticHead`, the smaller of its twins."""
+
+    def __init__(self, encoder: ConvFront, head: CriticHead) -> None:
+        super().__init__()
+        self.encoder, self.head = encoder, head
+
+    def forward(self, frames: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encoder(frames), action).min(dim=0).values
+
+
 def is_frame_space(space: spaces.Space) -> bool:
     """Whether observations are frames: uint8 (H, W, C)."""
     return isinstance(space, spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3
@@ -141,8 +230,8 @@ def actor_and_critic(observation_space: spaces.Space, action_dim: int, hp: Hyper
     state input of both)."""
     if is_frame_space(observation_space):
         shape = observation_space.shape
-        return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, front=ConvFront(shape)),
-                Critic(0, action_dim, hp.critic_hidden, front=ConvFront(shape)))
+        return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, front=conv_front(shape, hp)),
+                Critic(0, action_dim, hp.critic_hidden, front=conv_front(shape, hp)))
     if not (isinstance(observation_space, spaces.Box) and len(observation_space.shape) == 1):
         raise ValueError(f"observation space {observation_space}: expected state vectors (a 1-d Box) or uint8 frames "
                          f"(a Box of shape (H, W, C))")

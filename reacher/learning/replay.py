@@ -111,3 +111,27 @@ class FrameReplayBuffer:
         self.frames[: self.size] = state["frames"].to(self.device)
         self.next_frames[: self.size] = state["next_frames"].to(self.device)
         self.rows[: self.size] = state["rows"].to(self.device)
+
+
+class NStepReturns:
+    """One episode's transitions as n-step rows (s_i, a_i, G_i, s_b, c_i): G_i sums the discounted
+    rewards of up to ``n`` steps from i, s_b is the state after the last of them and c_i = γ^k the
+    discount of the bootstrap from it (0 where s_b is terminal). A row leaves as soon as its n
+    rewards are in, and the rest at the episode's end, shorter (Sutton & Barto 7.1; DrQ-v2)."""
+
+    def __init__(self, n: int, gamma: float) -> None:
+        if not (isinstance(n, int) and n > 0):
+            raise ValueError(f"n_step={n!r}; expected a positive int")
+        self.n, self.gamma = n, gamma
+        self.pending: list[tuple] = []
+
+    def add(self, state, action, reward: float, next_state, terminated: bool, episode_over: bool) -> list[tuple]:
+        """The rows complete after this step (the episode's last ones where ``episode_over``)."""
+        self.pending.append((state, action, float(reward)))
+        rows = []
+        while self.pending and (len(self.pending) == self.n or episode_over):
+            discounted = sum(self.gamma ** k * r for k, (_, _, r) in enumerate(self.pending))
+            continuation = 0.0 if terminated else self.gamma ** len(self.pending)
+            s, a, _ = self.pending.pop(0)
+            rows.append((s, a, discounted, next_state, continuation))
+        return rows

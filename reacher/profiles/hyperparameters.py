@@ -92,6 +92,39 @@ class Hyperparameters:
     each update (still every ``update_every`` steps) learns from ``update_every × batch_size``
     transitions drawn from it, so that sample-gradients per environment step equal the baseline's,
     and their targets come from the target networks when drawn. Lockstep schedule only."""
+    # beyond the thesis: the pixel learner that reaches (SharedEncoderDDPG; its values: PIXEL_LEARNER)
+    encoder: str = "separate"
+    """From frames: ``"separate"``, each network its own conv front, the actor's trained through
+    ∂Q/∂a only (the thesis' 6.3); or ``"shared"``, one encoder trained by the critic's loss alone, the
+    actor on its features detached (Yarats et al. 2021, DrQ-v2). With separate fronts every pixel
+    actor here ended at a corner: features that barely differ across frames and a ∂Q/∂a of one
+    sign drive all states into one tanh corner within a few hundred updates."""
+    conv_layers: tuple[tuple[int, int, int], ...] = ((16, 5, 2), (16, 5, 2))
+    """(filters, kernel, stride) of each conv layer in front of the networks that learn from frames
+    ('same' padding, ReLU). Thesis 6.3: "Two convolutional layers were added to process the visual
+    information both for the actor and the critic"; their sizes are lost, so we take the state
+    models' encoder (:class:`StateModelConfig`): 16 filters of 5×5, stride 2, twice."""
+    centred_input: bool = False
+    """Frames scaled to x/255 − 0.5 instead of x/255 (DrQ-v2): frames are 97 % black, so their
+    uncentred inputs give every first-layer unit nearly the same offset on every frame."""
+    trunk_features: int = 0
+    """0: the heads read the conv features as they are; else a Linear → ``trunk_features`` +
+    LayerNorm + tanh trunk in front of each head (DrQ-v2's 50), which normalises the features'
+    scale across frames."""
+    n_step: int = 1
+    """Returns summed over n steps before bootstrapping (DrQ-v2: 3)."""
+    exploration: str = "ou"
+    """``"ou"``: the Ornstein-Uhlenbeck noise above; ``"gaussian"``: 𝒩(0, σ²) per step, σ decaying
+    linearly over ``exploration_decay_steps`` from the first to the second of ``gaussian_sigma``
+    (DrQ-v2's schedule): decorrelated in one step, where OU's 667-step correlation time is nearly
+    one offset per episode."""
+    gaussian_sigma: tuple[float, float] = (1.0, 0.1)
+    exploration_decay_steps: int = 100_000
+    twin_critics: bool = False
+    """Two critics, the target the smaller of their values, the target action smoothed by
+    clipped 𝒩(0, 0.2²) noise (Fujimoto et al. 2018, TD3; DrQ-v2 does both)."""
+    augmentation_pad: int = 0
+    """Random shifts of the minibatch's frames by up to this many pixels (DrQ; 0: none)."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -129,23 +162,13 @@ class StateModelConfig:
     """Adam's (the thesis names Adam without its rate; Keras' default)."""
 
 
-@dataclass(frozen=True)
-class PixelNetworkConfig:
-    """The two convolutional layers that replace the state input of actor and critic when the DDPG
-    variants learn end to end from pixels (thesis 6.3: "Two convolutional layers were added to
-    process the visual information both for the actor and the critic"; their sizes are lost). We
-    take the state models' encoder (:class:`StateModelConfig`): 16 filters of 5×5, stride 2, twice."""
-
-    conv_filters: tuple[int, ...] = (16, 16)
-    kernel_size: int = 5
-    stride: int = 2
-
-
 CHOICES: dict[str, tuple[str, ...]] = {
     "ou_reset": ("zero", "random"),
     "actor_output": ("tanh", "linear", "inverting"),
     "stored_action": ("clipped", "unclipped"),
     "schedule": ("processes", "lockstep"),
+    "encoder": ("separate", "shared"),
+    "exploration": ("ou", "gaussian"),
 }
 """The allowed values of the hyperparameters that are a choice between named settings."""
 
@@ -176,10 +199,22 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "exploration_scales": "ours (A3C's per-thread exploration)",
     "schedule": "ours (the thesis ran threads; processes here, or one lockstep process)",
     "worker_replay": "beyond the thesis (Popov et al. 2017); off: the thesis' listings",
+    "encoder": "beyond the thesis (DrQ-v2, Yarats et al. 2021); separate: the thesis' 6.3",
+    "conv_layers": "thesis 6.3 (two conv layers; sizes ours, as the state models'); the pixel learner's: measured",
+    "centred_input": "beyond the thesis (DrQ-v2's x/255 − 0.5)",
+    "trunk_features": "beyond the thesis (DrQ-v2's Linear → 50 + LayerNorm + tanh)",
+    "n_step": "beyond the thesis (DrQ-v2's 3-step returns; the asynchronous variant's n-step returns)",
+    "exploration": "beyond the thesis (DrQ-v2's decaying Gaussian); ou: keras-rl's",
+    "gaussian_sigma": "DrQ-v2 (1.0 → 0.1)",
+    "exploration_decay_steps": "ours (DrQ-v2 decays over 500 000 frames; our budgets are shorter)",
+    "twin_critics": "beyond the thesis (TD3, Fujimoto et al. 2018; DrQ-v2)",
+    "augmentation_pad": "beyond the thesis (DrQ's random shift, 4 pixels)",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
-ADDED_HYPERPARAMETERS: tuple[str, ...] = ("schedule", "worker_replay")
+ADDED_HYPERPARAMETERS: tuple[str, ...] = (
+    "schedule", "worker_replay", "encoder", "conv_layers", "centred_input", "trunk_features", "n_step",
+    "exploration", "gaussian_sigma", "exploration_decay_steps", "twin_critics", "augmentation_pad")
 """Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
 hashes every hyperparameter; these leave the hash while they hold their default, so that adding
 a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
@@ -195,6 +230,31 @@ def key_hyperparameters(hyperparameters: Hyperparameters) -> dict[str, Any]:
     return values
 
 
+PIXEL_LEARNER: dict[str, Any] = {
+    # what the planning probe found (one encoder, trained by the critic, the actor on its features detached)
+    "encoder": "shared", "centred_input": True, "trunk_features": 50,
+    # the cheapest encoder measured on this CPU (bench/bench_pixel_learner.py): 4×4 patches at stride 4,
+    # then 3×3 at stride 2; forward and backward on 64 frames cost a third of three 3×3 layers at stride 2
+    "conv_layers": ((16, 4, 4), (32, 3, 2)),
+    # heads of DrQ-v2's shape (the action joins at the input), narrower: the 4-dimensional task needs less
+    "actor_hidden": (256, 256), "critic_hidden": (256, 256),
+    # the critic's learning signal: n-step returns, twin critics, a larger batch than keras-rl's 32
+    "n_step": 3, "twin_critics": True, "batch_size": 64, "gamma": 0.99, "critic_l2": 0.0,
+    # DrQ-v2's rates and target speed; one update every 2 steps (its update_every_steps)
+    "actor_learning_rate": 3e-4, "critic_learning_rate": 3e-4, "tau": 0.01, "update_every": 2,
+    # decorrelated exploration that decays, after uniformly random warm-up steps (DrQ-v2's seed frames)
+    "exploration": "gaussian", "random_warmup": True, "warmup_steps": 2000,
+    "augmentation_pad": 4,
+}
+"""The hyperparameters of the pixel learner beyond the thesis (``SharedEncoderDDPG``) that differ
+from :class:`Hyperparameters`; each field's source is in :data:`HYPERPARAMETER_SOURCES`, and notebook
+06's ablation turns the ones that matter off one at a time."""
+
+
+MAY_BE_ZERO: frozenset[str] = frozenset({"critic_l2"})
+"""Numbers whose default is not 0 that 0 turns off (the thesis' weight penalty)."""
+
+
 def checked_replace(config: Any, overrides: dict[str, Any], what: str) -> Any:
     """``config`` (a frozen dataclass) with fields replaced, each checked for name, type and sign."""
     fields = {f.name for f in dataclasses.fields(config) if f.name != "name"}
@@ -206,8 +266,8 @@ def checked_replace(config: Any, overrides: dict[str, Any], what: str) -> Any:
             raise ValueError(f"unknown {what} {key!r}; expected one of {sorted(fields)}")
         current = getattr(config, key)
         expected = type(current)
-        if expected is tuple and isinstance(value, list):
-            value = tuple(value)
+        if expected is tuple and isinstance(value, list):  # JSON's lists, nested ones too
+            value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
         # bool is an int in Python; refuse it where a number is meant, and accept ints for floats.
         ok = isinstance(value, expected) and not (isinstance(value, bool) and expected is not bool)
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
@@ -215,7 +275,7 @@ def checked_replace(config: Any, overrides: dict[str, Any], what: str) -> Any:
         if not ok:
             raise ValueError(f"{what} {key}={value!r} must be of type {expected.__name__}")
         # counts whose default is 0 (a seed, a delay) may be 0; every other number must be positive
-        if expected in (int, float) and (value < 0 or (value == 0 and current != 0)):
+        if expected in (int, float) and (value < 0 or (value == 0 and current != 0 and key not in MAY_BE_ZERO)):
             raise ValueError(f"{what} {key}={value!r} must be {'non-negative' if current == 0 else 'positive'}")
         changes[key] = value
     return dataclasses.replace(config, **changes)

@@ -154,6 +154,19 @@ class Profile:
     endtoend_test_episodes: int
     """Test episodes of each end-to-end actor (the thesis: 500)."""
 
+    # Notebook 06, beyond the thesis: the pixel learner that reaches, and its ablation.
+    pixel_learner_runs: int
+    """Runs (seeds) of the shared-encoder DDPG from pixels."""
+    pixel_learner_steps: int
+    """Environment steps of each: 500 000, what DrQ-v2 needs on DeepMind Control's reacher_easy."""
+    pixel_ablation_runs: int
+    """Runs of each cell of its ablation."""
+    pixel_ablation_steps: int
+    """Environment steps of each ablation run (short: where the cells part, not where they end)."""
+    curve_points: int
+    """Tests (of ``test_episodes`` episodes) and diagnostics along each of those runs, evenly spaced,
+    the last at its end: the learning curve of its direct reach."""
+
 
 SCALES: tuple[str, ...] = ("smoke", "quick", "full")
 
@@ -212,6 +225,12 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "endtoend_runs": (1, 1, 1),
     "endtoend_steps": (1200, 30_000, 1_600_000),
     "endtoend_test_episodes": (10, 500, 500),
+    # smoke: 500 updates (one every 2 steps after 2 000 random ones), enough to check that they run
+    "pixel_learner_runs": (1, 3, 3),
+    "pixel_learner_steps": (3000, 500_000, 500_000),
+    "pixel_ablation_runs": (1, 3, 3),
+    "pixel_ablation_steps": (3000, 50_000, 100_000),
+    "curve_points": (2, 10, 10),
 }
 
 PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for field, values in _VALUES.items()})

@@ -298,10 +298,10 @@ def pixel_training_throughput(steps: int, workers: int = 2, device: str = "cpu")
         rates = {}
         for observation, env_id in (("physical states", "reacher/PlanarReacher-v0"),
                                     ("pixels", "reacher/PixelPlanarReacher-v0")):
-            if algorithm == "drq_ddpg" and observation == "physical states":
-                continue  # augments frames only
+            if learner.frames_only and observation == "physical states":
+                continue
             parallel = learner.parallel
-            hp = get_hyperparameters(workers=workers) if parallel else get_hyperparameters()
+            hp = get_hyperparameters(workers=workers) if parallel else get_hyperparameters(**learner.default_overrides)
             agent = learner(env_id, hp, seed=0, device="cpu" if parallel else device)
             warmup = 0 if parallel else hp.warmup_steps
             if warmup:

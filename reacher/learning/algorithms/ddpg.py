@@ -48,6 +48,10 @@ class DDPG:
     """Whether it trains several workers at once (the thesis' distributed and asynchronous variants)."""
     in_thesis = True
     """Whether the thesis has it (its ablation of the corner policies runs every variant that it has)."""
+    frames_only = False
+    """Whether it learns from frames only."""
+    default_overrides: dict[str, Any] = {}
+    """Its own values of :class:`reacher.profiles.Hyperparameters` (none: the thesis')."""
 
     @classmethod
     def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:

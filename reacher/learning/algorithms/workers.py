@@ -284,6 +284,8 @@ class ParallelDDPG:
     """Whether its worker processes update under one lock (the distributed variant)."""
     parallel = True
     in_thesis = True
+    frames_only = False
+    default_overrides: dict[str, Any] = {}
 
     @classmethod
     def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
