@@ -47,18 +47,32 @@ def test_wall_time_table_says_each_rows_cores_and_speed_up_over_the_baseline():
 
 
 def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
-    """The verdicts of the issue's cases: a corner's or the random policy's level outranks a
-    comparison with the thesis, one run has no interval, no run is no verdict."""
-    from reacher.reporting.success import verdict
+    """Crafted rows of every kind: a corner's or the random policy's level, or mean steps at or
+    above the best constant action's, outrank a comparison with the thesis; a row with some corner
+    or constant runs says how many before anything else, so it never reads a plain "above"; one run
+    has no interval, no run is no verdict."""
+    from reacher.reporting.success import CONSTANT_COLUMN, verdict
 
-    random, corners = (8.0, 5.4, 10.8), [37.2, 20.4]
+    random, corners, best = (8.0, 5.4, 10.8), [37.2, 20.4], 366.0
 
-    def row(n: int, mean: float, low: float, high: float, at_corner: int) -> dict:
-        return {"n": n, "mean": mean, "low": low, "high": high, "runs at a corner": f"{at_corner} of {n}"}
+    def row(n: int, mean: float, low: float, high: float, at_corner: int, steps: float = 200.0,
+            constant: int | None = 0) -> dict:
+        return {"n": n, "mean": mean, "low": low, "high": high, "runs at a corner": f"{at_corner} of {n}",
+                "mean steps": steps, CONSTANT_COLUMN: "not diagnosed" if constant is None else f"{constant} of {n}"}
 
-    assert verdict(row(5, 38.4, 30.2, 47.2, 1), random, corners, 74.67) == "at a corner's level"
-    assert verdict(row(3, 11.7, 10.0, 13.0, 0), random, corners, 9.17) == "at the random policy's level"
-    assert verdict(row(5, 73.4, 53.8, 85.4, 1), random, corners, 49.4) == "above every corner's level; above the thesis'"
+    assert verdict(row(5, 38.4, 30.2, 47.2, 1), random, corners, 74.67, best) == "1 of 5 runs at a corner; at a corner's level"
+    assert verdict(row(3, 11.7, 10.0, 13.0, 0), random, corners, 9.17, best) == "at the random policy's level"
+    assert verdict(row(5, 73.4, 53.8, 85.4, 1), random, corners, 49.4, best) == (
+        "1 of 5 runs at a corner; above every corner's level; above the thesis'")
+    assert verdict(row(5, 64.0, 40.8, 87.2, 2, steps=403.0), random, corners, 74.67, best) == (
+        "2 of 5 runs at a corner; no better than the best constant action (mean steps 403 ≥ 366)")
+    assert verdict(row(6, 45.0, 40.0, 50.0, 0, steps=538.0, constant=None), random, corners, 30.0, best) == (
+        "no better than the best constant action (mean steps 538 ≥ 366)")
+    assert verdict(row(5, 90.0, 85.0, 95.0, 0, steps=150.0), random, corners, 49.4, best) == (
+        "above every corner's level; above the thesis'")
+    assert verdict(row(5, 90.0, 85.0, 95.0, 0, steps=150.0, constant=2), random, corners, 49.4, best) == (
+        "2 of 5 runs acting as a constant; above every corner's level; above the thesis'")
+    assert verdict(row(3, 93.0, 92.0, 94.0, 0, constant=3), random, corners, 49.4, best) == "every run acts as a constant"
     assert verdict(row(3, 60.0, 50.0, 70.0, 0), random, corners, 60.0) == (
         "above every corner's level; the interval holds the thesis' mean")
     assert verdict(row(3, 28.0, 25.0, 30.0, 0), random, corners, None) == "between the corners' levels"
@@ -99,11 +113,15 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
 
     records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0), run("spin", JacobianPolicy(), 1)],
                "reach": [run("reach", JacobianPolicy(), 2)], "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}
+    for record, constant in zip([*records["spin"], *records["reach"]], (True, False, False)):
+        record["diagnostics"] = {"final": {"constant": constant}}  # "old" predates the diagnostics
     scores = marked_scores(records)
     assert list(scores["corner"]) == ["corner (+1, -1)", "", "", ""]
     assert scores.loc[0, "direct reach"] == 0.0 and scores.loc[2, "direct reach"] == 100.0
     table = score_summary(scores).set_index("experiment")
     assert table.loc["spin", "runs at a corner"] == "1 of 2" and table.loc["reach", "runs at a corner"] == "0 of 1"
+    assert table.loc["spin", "runs acting as a constant"] == "1 of 2" and table.loc["reach", "runs acting as a constant"] == "0 of 1"
+    assert table.loc["old", "runs acting as a constant"] == "not diagnosed"
     assert table.loc["reach", "direct reach"] == 100.0 and table.loc["old", "direct reach"] == NOT_RECORDED
     assert table.loc["spin", "direct reach"] == pytest.approx(50.0)
     raw = raw_scores_table(scores).set_index("experiment")

@@ -13,7 +13,7 @@ import pandas as pd
 from reacher.reporting import thesis
 from reacher.experiments import EXPERIMENTS, load_records
 from reacher.profiles import Profile
-from reacher.reporting.success import (REFERENCES, best_constant, marked_scores, our_protocol, reference_levels,
+from reacher.reporting.success import (CONSTANT_COLUMN, REFERENCES, best_constant, marked_scores, our_protocol, reference_levels,
                                        reference_scores, score_summary, verdict)
 
 THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
@@ -40,9 +40,9 @@ def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.Da
     ``fallback``'s records where given (column ``records`` names the profile read)."""
     references = {name: load_records(name, profile) or (load_records(name, fallback) if fallback else [])
                   for name in REFERENCES}
-    random, corners = reference_levels(score_summary(reference_scores({n: r for n, r in references.items() if r})))
+    random, corners, best_steps = reference_levels(score_summary(reference_scores({n: r for n, r in references.items() if r})))
     best = best_constant(references)
-    columns = ["n", "mean", "SD", "interval", "low", "high", "mean steps", "runs at a corner", "direct reach"]
+    columns = ["n", "mean", "SD", "interval", "low", "high", "mean steps", "runs at a corner", CONSTANT_COLUMN, "direct reach"]
     rows = []
     for section, label, name, thesis_mean, thesis_protocol in THESIS_ROWS:
         source = profile
@@ -52,7 +52,7 @@ def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.Da
         ours = (score_summary(marked_scores({name: records}, best)).iloc[0][columns].to_dict() if records else
                 {"n": 0, **{c: float("nan") for c in columns[1:]}})
         rows.append({"section": section, "experiment": label, "thesis mean": thesis_mean, **ours,
-                     "verdict": verdict(ours, random, corners, thesis_mean),
+                     "verdict": verdict(ours, random, corners, thesis_mean, best_steps),
                      "records": source.name if records else "",
                      "our protocol": our_protocol(name, source, done=len(records)) if name else "not declared yet",
                      "thesis protocol": thesis_protocol})

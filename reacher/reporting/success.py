@@ -24,6 +24,11 @@ PLANAR = PLANAR_DYNAMICS[0]
 REFERENCES = ("reference_random", "reference_constant", "reference_jacobian")
 """The reference policies' experiments, rows of every success table where their records exist."""
 RANDOM_LABEL = EXPERIMENTS["reference_random"].label
+CONSTANT_LABEL = EXPERIMENTS["reference_constant"].label
+CONSTANT_COLUMN = "runs acting as a constant"
+"""The column that counts the runs whose actor acts as one constant action (any, not only a
+corner: its final diagnostics' action spread across the probe states is ≈ 0), "not diagnosed"
+where a run's record predates those diagnostics."""
 NOT_RECORDED = "not recorded"
 """The direct reach of a row whose records predate the per-episode steps it needs."""
 MARK = "*"
@@ -74,17 +79,20 @@ def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | No
     episode's steps; the corners and ``best`` are the constant actions it discounts)."""
     scores = scores_table(records)
     constants = CORNERS + ((best,) if best is not None else ())
-    corners, reach = [], []
+    corners, reach, constant = [], [], []
     for name, runs in records.items():
         for record in runs:
             planar = record["config"].get("env_id", PLANAR) in PLANAR_DYNAMICS
+            final = (record.get("diagnostics") or {}).get("final", {})
             for test in record["tests"]:
+                constant.append(final.get("constant"))
                 corner = matching_corner(test) if planar else None
                 corners.append((corner_label(corner) if corner else "") if planar else None)
                 measured = direct_reach(test, constants) if planar else None
                 reach.append(100 * measured[0] if measured else float("nan"))
     return scores.assign(corner=pd.Series(corners, index=scores.index, dtype=object),
-                         **{"direct reach": pd.Series(reach, index=scores.index, dtype=float)})
+                         **{"direct reach": pd.Series(reach, index=scores.index, dtype=float),
+                            "constant": pd.Series(constant, index=scores.index, dtype=object)})
 
 
 def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
@@ -104,7 +112,7 @@ def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
                              "test": test["test"], "test_seed": test["test_seed"], "episodes": test["episodes"],
                              "success_rate": float(successes.mean()), "mean_steps": float(steps.mean()),
                              "mean_return": float("nan"), "corner": corner_label(corner),
-                             "direct reach": 100 * reach[0] if reach else float("nan")})
+                             "direct reach": 100 * reach[0] if reach else float("nan"), "constant": True})
     return pd.concat([scores, pd.DataFrame(rows, columns=scores.columns)], ignore_index=True)
 
 
@@ -132,14 +140,18 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
         row = {"experiment": label, "n": len(success), "mean": success.mean(),
                "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
                "max": success.max(), "min": success.min(), "interval": kind, "low": low, "high": high,
-               "mean steps": group["mean_steps"].mean(), "runs at a corner": "", "direct reach": "",
-               "protocol": (protocols or {}).get(label, "")}
+               "mean steps": group["mean_steps"].mean(), "runs at a corner": "", CONSTANT_COLUMN: "",
+               "direct reach": "", "protocol": (protocols or {}).get(label, "")}
         if "corner" in group:
             if group["corner"].isna().any():
                 row["runs at a corner"] = "not checked"
             else:  # a run is at a corner when every one of its tests is
                 at_corner = group.groupby("run")["corner"].agg(lambda c: (c != "").all())
                 row["runs at a corner"] = f"{int(at_corner.sum())} of {len(at_corner)}"
+            if "constant" in group and group["experiment"].iloc[0] != "corner":
+                constant = group.groupby("run")["constant"].first()
+                row[CONSTANT_COLUMN] = ("not diagnosed" if constant.isna().any()
+                                        else f"{int(constant.astype(bool).sum())} of {len(constant)}")
             reach = group["direct reach"].dropna()
             row["direct reach"] = (NOT_RECORDED if reach.empty else round(float(reach.mean()), 1) if len(reach) == len(group)
                                    else f"{reach.mean():.1f} ({len(reach)} of {len(group)} tests)")
@@ -149,7 +161,7 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
 
 
 SUMMARY_COLUMNS = ["experiment", "n", "mean", "SD", "max", "min", "interval", "low", "high", "mean steps",
-                   "runs at a corner", "direct reach", "protocol"]
+                   "runs at a corner", CONSTANT_COLUMN, "direct reach", "protocol"]
 
 
 def beside_thesis(table: pd.DataFrame, thesis: pd.DataFrame) -> pd.DataFrame:
@@ -173,19 +185,25 @@ def every_run_at_a_corner(runs_at_a_corner: object) -> bool:
     return count is not None and count[0] == count[1]
 
 
-def reference_levels(table: pd.DataFrame) -> tuple[tuple[float, float, float] | None, list[float]]:
-    """The random policy's (mean, low, high) and each corner's mean success, from a table's reference rows."""
+def reference_levels(table: pd.DataFrame) -> tuple[tuple[float, float, float] | None, list[float], float | None]:
+    """The random policy's (mean, low, high), each corner's mean success and the best constant
+    action's mean steps, from a table's reference rows (None, [] and None where it has none)."""
     rows = table.set_index("experiment")
     random = tuple(rows.loc[RANDOM_LABEL, ["mean", "low", "high"]]) if RANDOM_LABEL in rows.index else None
-    return random, [rows.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in rows.index]
+    best = rows.loc[CONSTANT_LABEL, "mean steps"] if CONSTANT_LABEL in rows.index else None
+    return random, [rows.loc[corner_label(c), "mean"] for c in CORNERS if corner_label(c) in rows.index], best
 
 
 def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, corners: list[float],
-            thesis_mean: float | None = None) -> str:
-    """A row's verdict from its interval and the reference levels, in this order: every run at a
-    corner; at the random policy's level (its interval and the random policy's overlap); at a
-    corner's level (its interval holds a corner's success); then against the thesis' mean.
-    ``random``: the random policy's (mean, low, high); ``corners``: each corner's mean success."""
+            thesis_mean: float | None = None, best_steps: float | None = None) -> str:
+    """A row's verdict from its interval and the reference levels, one rule for every table, in
+    this order: every run at a corner, or acting as one constant; at the random policy's level (its
+    interval and the random policy's overlap); at a corner's level (its interval holds a corner's
+    success); no better than the best constant action (mean steps at or above its ``best_steps``);
+    then where it lies against the corners, and against the thesis' mean. Where some of its runs
+    are at a corner or act as a constant, it starts by saying how many, so no such row reads as a
+    plain "above". ``random``: the random policy's (mean, low, high); ``corners``: each corner's
+    mean success."""
     n = int(row["n"])
     if n == 0:
         return "no runs yet"
@@ -193,12 +211,21 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     has_thesis = thesis_mean is not None and not pd.isna(thesis_mean)
     single = "one run, no interval: " if n == 1 else ""
     beside = f" ({row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %)" if single and has_thesis else ""
-    if every_run_at_a_corner(row.get("runs at a corner", "")):
+    corner_runs, constant_runs = corner_count(row.get("runs at a corner", "")), corner_count(row.get(CONSTANT_COLUMN, ""))
+    if corner_runs is not None and corner_runs[0] == corner_runs[1]:
         return single + ("its actor is a corner's constant action" if n == 1 else "every run at a corner") + beside
+    if constant_runs is not None and constant_runs[0] == constant_runs[1]:
+        return single + ("its actor acts as one constant action" if n == 1 else "every run acts as a constant") + beside
+    caveats = [f"{k} of {m} runs {what}" for count, what in ((corner_runs, "at a corner"), (constant_runs, "acting as a constant"))
+               if count is not None and count[0] for k, m in [count]]
+    single += "".join(f"{caveat}; " for caveat in caveats)
     if random is not None and low <= random[2] and random[1] <= high:
         return single + "at the random policy's level" + beside
     if any(low <= level <= high for level in corners):
         return single + "at a corner's level" + beside
+    if best_steps is not None and not pd.isna(row.get("mean steps", np.nan)) and row["mean steps"] >= best_steps:
+        return single + (f"no better than the best constant action (mean steps {row['mean steps']:.0f} ≥ "
+                         f"{best_steps:.0f})") + beside
     where = "" if not corners else ("above every corner's level" if low > max(corners) else
                                     "below every corner's level" if high < min(corners) else "between the corners' levels")
     if not has_thesis:
@@ -214,12 +241,12 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
 
 def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` (from :func:`score_summary`, reference rows included) with a ``verdict`` column
-    judged against its own random policy's and corners' rows."""
-    random, corners = reference_levels(table)
+    judged against its own random policy's, corners' and best constant action's rows."""
+    random, corners, best = reference_levels(table)
     references = {RANDOM_LABEL, *map(corner_label, CORNERS), *(EXPERIMENTS[n].label for n in REFERENCES)}
     return table.assign(verdict=[
         "reference" if row["experiment"] in references
-        else verdict(row, random, corners, row.get("thesis mean")) for _, row in table.iterrows()])
+        else verdict(row, random, corners, row.get("thesis mean"), best) for _, row in table.iterrows()])
 
 
 def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
@@ -276,7 +303,7 @@ def beside_quick(table: pd.DataFrame, names: list[str], device: str = "cpu") -> 
     at the quick profile, in columns ``quick …`` (empty where it has no quick runs)."""
     quick = get_profile("quick")
     at_quick = success_table({name: load_records(name, quick, device) for name in names}, {}, quick, device=device)
-    at_quick = at_quick[["experiment", "n", "mean", "mean steps", "runs at a corner", "protocol"]].rename(
+    at_quick = at_quick[["experiment", "n", "mean", "mean steps", "runs at a corner", CONSTANT_COLUMN, "protocol"]].rename(
         columns=lambda c: c if c == "experiment" else f"quick {c}")
     return table.merge(at_quick, on="experiment", how="left")
 
@@ -298,6 +325,6 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
                       how="left").fillna({"thesis": ""})
 
 
-__all__ = ["MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
+__all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
            "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels", "reference_scores",
            "score_summary", "success_table", "verdict", "with_verdicts"]

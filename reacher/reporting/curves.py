@@ -1,0 +1,107 @@
+"""Learning curves read from the records of runs that keep one (``diagnostics["curve"]``: tests and
+diagnostics along the run), and their figures: the direct reach and the mean steps against the
+environment steps, and the actor's saturation and action spread along the way."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from reacher.learning.evaluation import CORNERS, direct_reach
+
+CURVE_COLUMNS = ["experiment", "label", "run", "step", "success", "mean steps", "direct reach", "saturated share",
+                 "action spread", "constant", "sign agreement", "training wall time"]
+
+
+def curve_table(records: dict[str, list[dict]], best: tuple[float, float] | None = None) -> pd.DataFrame:
+    """One row per point of each run's curve (its early and final diagnostics included, those without
+    a test): success and direct reach in % (the corners and ``best`` discounted, as in the tables),
+    mean steps, the actor's saturated share and action spread, whether it acts as a constant, the
+    critic's sign agreement. Runs without a curve give no rows."""
+    constants = CORNERS + ((best,) if best is not None else ())
+    rows = []
+    for name, runs in records.items():
+        for record in runs:
+            diagnostics = record.get("diagnostics") or {}
+            if "curve" not in diagnostics:
+                continue
+            points = [diagnostics["early"], *diagnostics["curve"]]
+            final = {**diagnostics["final"], **record["tests"][0], "training_wall_time": record.get("training_wall_time")}
+            for point in [*points, final]:
+                reach = direct_reach(point, constants) if "episode_steps" in point else None
+                rows.append({"experiment": name, "label": record["label"], "run": record["run"], "step": point["step"],
+                             "success": 100 * point["success_rate"] if "success_rate" in point else np.nan,
+                             "mean steps": point.get("mean_steps", np.nan),
+                             "direct reach": 100 * reach[0] if reach else np.nan,
+                             "saturated share": point["saturated_share"], "action spread": point["action_spread"],
+                             "constant": point["constant"], "sign agreement": point["sign_agreement"],
+                             "training wall time": point.get("training_wall_time", np.nan)})
+    return pd.DataFrame(rows, columns=CURVE_COLUMNS)
+
+
+def first_reach(curves: pd.DataFrame, direct: float = 70.0, steps: float = 200.0) -> pd.DataFrame:
+    """For each run of ``curves``: the first tested step at which its direct reach is at least
+    ``direct`` % and its mean steps at most ``steps`` (NaN where it never is), with the training's
+    wall time there, and its best direct reach."""
+    tested = curves.dropna(subset=["direct reach"])
+    rows = []
+    for (label, run), group in tested.groupby(["label", "run"], sort=False):
+        hit = group[(group["direct reach"] >= direct) & (group["mean steps"] <= steps)]
+        rows.append({"experiment": label, "run": run, "steps to reach": hit["step"].min() if len(hit) else np.nan,
+                     "wall time to reach (min)": hit["training wall time"].min() / 60 if len(hit) else np.nan,
+                     "best direct reach": group["direct reach"].max(), "last step tested": group["step"].max()})
+    return pd.DataFrame(rows, columns=["experiment", "run", "steps to reach", "wall time to reach (min)",
+                                       "best direct reach", "last step tested"])
+
+
+def reach_curves(curves: pd.DataFrame, profile: str, references: dict[str, float] | None = None) -> Figure:
+    """Direct reach (left) and mean steps (right) against environment steps, one colour per
+    experiment and one line per run, n in the legend; ``references``: horizontal lines of mean
+    steps (the best constant action's, the Jacobian controller's)."""
+    figure, (reach_ax, steps_ax) = plt.subplots(1, 2, figsize=(11, 4))
+    tested = curves.dropna(subset=["direct reach"])
+    for colour, (label, group) in zip(plt.cm.tab10.colors, tested.groupby("label", sort=False)):
+        runs = group["run"].nunique()
+        for i, (_, run) in enumerate(group.groupby("run")):
+            legend = f"{label} (n = {runs})" if i == 0 else None
+            reach_ax.plot(run["step"], run["direct reach"], color=colour, marker=".", label=legend, alpha=0.8)
+            steps_ax.plot(run["step"], run["mean steps"], color=colour, marker=".", label=legend, alpha=0.8)
+    for name, level in (references or {}).items():
+        steps_ax.axhline(level, color="grey", ls="--", lw=1)
+        steps_ax.annotate(name, (0.01, level), xycoords=("axes fraction", "data"), fontsize=7, color="grey",
+                          va="bottom")
+    reach_ax.axhline(70, color="grey", ls=":", lw=1)
+    reach_ax.set(xlabel="environment steps", ylabel="direct reach (%)", ylim=(-2, 102),
+                 title=f"direct reach on the test episodes ({profile})")
+    steps_ax.set(xlabel="environment steps", ylabel="mean steps per test episode", ylim=(0, 1050),
+                 title=f"mean steps ({profile}; a failed episode counts 1000)")
+    reach_ax.legend(fontsize=7, loc="upper left")
+    figure.tight_layout()
+    return figure
+
+
+def saturation_curves(curves: pd.DataFrame, profile: str) -> Figure:
+    """The actor's saturated share and action spread over the probe states against environment
+    steps, one colour per experiment, one line per run; the spread's constant-action threshold dotted."""
+    from reacher.learning.algorithms.diagnostics import CONSTANT_SPREAD
+
+    figure, (saturated_ax, spread_ax) = plt.subplots(1, 2, figsize=(11, 4))
+    for colour, (label, group) in zip(plt.cm.tab10.colors, curves.groupby("label", sort=False)):
+        runs = group["run"].nunique()
+        for i, (_, run) in enumerate(group.groupby("run")):
+            legend = f"{label} (n = {runs})" if i == 0 else None
+            saturated_ax.plot(run["step"], run["saturated share"], color=colour, marker=".", label=legend, alpha=0.8)
+            spread_ax.plot(run["step"], run["action spread"], color=colour, marker=".", label=legend, alpha=0.8)
+    spread_ax.axhline(CONSTANT_SPREAD, color="grey", ls=":", lw=1)
+    saturated_ax.set(xlabel="environment steps", ylabel="share of probe frames, both actions saturated", ylim=(-0.02, 1.02),
+                     title=f"saturation ({profile})")
+    spread_ax.set(xlabel="environment steps", ylabel="action spread (smaller SD across probe frames)",
+                  title=f"action spread ({profile}; dotted: a constant)")
+    saturated_ax.legend(fontsize=7)
+    figure.tight_layout()
+    return figure
+
+
+__all__ = ["CURVE_COLUMNS", "curve_table", "first_reach", "reach_curves", "saturation_curves"]
