@@ -223,6 +223,7 @@ PIXEL_ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
     "no_trunk": ("no LayerNorm + tanh trunk", {"trunk_features": 0}),
     "one_step": ("one-step returns", {"n_step": 1}),
     "no_shift": ("no random shifts", {"augmentation_pad": 0}),
+    "tanh": ("tanh output (no inverting gradients)", {"actor_output": "tanh"}),
 }
 """The ablation of the pixel learner at a short budget: cell → (label, what it turns off in
 :data:`reacher.profiles.PIXEL_LEARNER`)."""

@@ -223,9 +223,10 @@ def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[
     if not checkpoint.exists():
         save_checkpoint(checkpoint, load_checkpoint(early_checkpoint))
     points = config.get("curve_points", 0)
-    curve = []
+    progress = spec.curve_progress()
+    curve = json.loads(progress.read_text()) if progress.exists() else []
     for step in [config["steps"] * (i + 1) // points for i in range(points - 1)] if points else []:
-        if step <= early_steps:
+        if step <= early_steps or step in {point["step"] for point in curve}:
             continue
         stage = train(config["method"], config["env_id"], steps=step, checkpoint=checkpoint, **kwargs)
         test = evaluate_policy(ActorPolicy(stage.actor), config["env_id"], episodes=config["curve_episodes"],
@@ -236,6 +237,7 @@ def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[
                       "training_wall_time": stage.wall_time,
                       "episode_steps": [int(n) for n in np.asarray(test.lengths)[order]],
                       "episode_successes": [bool(x) for x in np.asarray(test.successes)[order]]})
+        write_atomic(progress, json.dumps(curve))  # before the next stage moves the checkpoint past this point
     result = train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs)
     diagnostics["final"] = diagnosed(result)
     if points:
@@ -248,6 +250,6 @@ def compute_and_save(spec: RunSpec) -> str:
     record = execute_run(spec)
     path = spec.path()
     write_atomic(path, json.dumps(record, indent=1) + "\n")
-    for checkpoint in spec.checkpoints():
-        checkpoint.unlink(missing_ok=True)
+    for progress in spec.progress_files():
+        progress.unlink(missing_ok=True)
     return str(path)

@@ -59,6 +59,15 @@ class RunSpec:
     def checkpoints(self) -> list[Path]:
         return [self.checkpoint(), self.checkpoint("early")]
 
+    def curve_progress(self) -> Path:
+        """Where a run that keeps a learning curve holds the points tested so far, beside its
+        checkpoints: a resumed run's checkpoint is past them, so they cannot be tested again."""
+        return self.checkpoint().with_suffix(".curve.json")
+
+    def progress_files(self) -> list[Path]:
+        """Everything a run in progress keeps, and removes when its record is written."""
+        return [*self.checkpoints(), self.curve_progress()]
+
     def model_path(self) -> Path:
         """Where a pretraining run keeps its trained model, beside its record."""
         return self.path().with_suffix(".model.pt")

@@ -93,8 +93,8 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
         pending = _affordable(pending, profile, limit)
     if force:
         for spec in pending:
-            for checkpoint in spec.checkpoints():
-                checkpoint.unlink(missing_ok=True)
+            for progress in spec.progress_files():
+                progress.unlink(missing_ok=True)
     failures: list[str] = []
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
                disable=not progress)

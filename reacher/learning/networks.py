@@ -92,18 +92,23 @@ def _mlp(inputs: int, hidden: Sequence[int], outputs: int) -> nn.Sequential:
 
 
 class ActorHead(nn.Module):
-    """μ from encoder features: trunk → hidden layers → tanh."""
+    """μ from encoder features: trunk → hidden layers → tanh, or linear with inverting gradients
+    (``hp.actor_output``: ``"tanh"`` or ``"inverting"``)."""
 
     def __init__(self, features: int, action_dim: int, hp: Hyperparameters) -> None:
         super().__init__()
+        if hp.actor_output not in ("tanh", "inverting"):
+            raise ValueError(f"actor_output={hp.actor_output!r}; a pixel learner's head is 'tanh' or 'inverting'")
         self.trunk = Trunk(features, hp.trunk_features)
         self.body = _mlp(self.trunk.features, hp.actor_hidden, action_dim)
+        self.output_kind = hp.actor_output
 
     def preactivation(self, features: torch.Tensor) -> torch.Tensor:
         return self.body(self.trunk(features))
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.preactivation(features))
+        action = self.preactivation(features)
+        return torch.tanh(action) if self.output_kind == "tanh" else InvertingGradients.apply(action)
 
 
 class CriticHead(nn.Module):

@@ -9,10 +9,11 @@ Pickled state models name ``reacher.profiles.StateModelConfig``: it stays import
 
 from reacher.profiles.hyperparameters import (
     ADDED_HYPERPARAMETERS, CHOICES, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
-    PIXEL_LEARNER, StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
+    PIXEL_LEARNER, PIXEL_LEARNER_SOURCES, StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
 )
 from reacher.profiles.profile import PROFILES, SCALES, Profile, get_profile
 
-__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PROFILES", "SCALES", "THESIS_HYPERPARAMETERS",
+__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES", "PROFILES",
+           "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "checked_replace",
            "get_hyperparameters", "get_profile", "key_hyperparameters"]

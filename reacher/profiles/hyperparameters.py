@@ -245,10 +245,37 @@ PIXEL_LEARNER: dict[str, Any] = {
     # decorrelated exploration that decays, after uniformly random warm-up steps (DrQ-v2's seed frames)
     "exploration": "gaussian", "random_warmup": True, "warmup_steps": 2000,
     "augmentation_pad": 4,
+    # with tanh the shoulder's action sat at one bound on every probe frame within 250 updates and stayed
+    # there (the arm spins); linear with inverting gradients keeps both actions inside and frame-dependent
+    "actor_output": "inverting",
 }
 """The hyperparameters of the pixel learner beyond the thesis (``SharedEncoderDDPG``) that differ
 from :class:`Hyperparameters`; each field's source is in :data:`HYPERPARAMETER_SOURCES`, and notebook
 06's ablation turns the ones that matter off one at a time."""
+
+PIXEL_LEARNER_SOURCES: dict[str, str] = {
+    "encoder": "DrQ-v2 (one encoder, trained by the critic); ablated: separate fronts",
+    "centred_input": "DrQ-v2 (x/255 − 0.5)",
+    "trunk_features": "DrQ-v2 (50); ablated: no trunk",
+    "conv_layers": "ours: the cheapest encoder measured (bench/bench_pixel_learner.py); DrQ-v2 has four 3×3 layers of 32",
+    "actor_hidden": "DrQ-v2's shape (1024 wide there), narrower for a 4-dimensional task",
+    "critic_hidden": "DrQ-v2's shape (1024 wide there), narrower for a 4-dimensional task",
+    "n_step": "DrQ-v2 (3); ablated: one-step returns",
+    "twin_critics": "TD3 and DrQ-v2",
+    "batch_size": "at least 64 (DrQ-v2 256; 64 is a quarter of its cost per update here)",
+    "gamma": "DrQ-v2 (0.99)",
+    "critic_l2": "DrQ-v2 (none; the thesis' 0.01 held the critic's weights down)",
+    "actor_learning_rate": "DrQ-v2 (1e-4 there; 3e-4 in DrQ and SAC-AE)",
+    "critic_learning_rate": "DrQ-v2 (1e-4 there; 3e-4 in DrQ and SAC-AE)",
+    "tau": "DrQ-v2 (0.01)",
+    "update_every": "DrQ-v2 (update_every_steps 2)",
+    "exploration": "DrQ-v2 (Gaussian noise whose σ decays)",
+    "random_warmup": "DrQ-v2 (num_seed_frames: uniformly random actions)",
+    "warmup_steps": "DrQ-v2 (4 000 seed frames, at action repeat 2: 2 000 steps)",
+    "augmentation_pad": "DrQ and DrQ-v2 (random shift, 4 pixels); ablated: no shifts",
+    "actor_output": "Hausknecht & Stone 2016 (DrQ-v2: tanh); measured (probes of the first updates); ablated: tanh",
+}
+"""Where each of :data:`PIXEL_LEARNER`'s values comes from."""
 
 
 MAY_BE_ZERO: frozenset[str] = frozenset({"critic_l2"})

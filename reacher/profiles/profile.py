@@ -227,9 +227,9 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "endtoend_test_episodes": (10, 500, 500),
     # smoke: 500 updates (one every 2 steps after 2 000 random ones), enough to check that they run
     "pixel_learner_runs": (1, 3, 3),
-    "pixel_learner_steps": (3000, 500_000, 500_000),
+    "pixel_learner_steps": (2500, 500_000, 500_000),
     "pixel_ablation_runs": (1, 3, 3),
-    "pixel_ablation_steps": (3000, 50_000, 100_000),
+    "pixel_ablation_steps": (2200, 50_000, 100_000),
     "curve_points": (2, 10, 10),
 }
 

@@ -104,4 +104,54 @@ def saturation_curves(curves: pd.DataFrame, profile: str) -> Figure:
     return figure
 
 
-__all__ = ["CURVE_COLUMNS", "curve_table", "first_reach", "reach_curves", "saturation_curves"]
+def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 70.0, steps: float = 200.0) -> str:
+    """For each experiment row of ``table`` (a :func:`reacher.reporting.success.reach_verdicts`
+    table; references left out): how many of its runs reach by :func:`first_reach`'s measure, from
+    which step, or its best direct reach where none does; its final mean steps, its runs acting as
+    a constant and whether it reaches by the table's measure."""
+    from reacher.reporting.success import CONSTANT_COLUMN
+
+    parts = []
+    for _, row in table[table["verdict"] != "reference"].iterrows():
+        label, runs = row["experiment"], reached[reached["experiment"] == row["experiment"]]
+        if row["n"] == 0:
+            parts.append(f"{label}: no runs yet")
+            continue
+        hit = runs["steps to reach"].dropna()
+        if runs.empty:
+            curve = "no learning curve"
+        elif len(hit):
+            curve = (f"{len(hit)} of {len(runs)} runs reach (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}), "
+                     f"the first after {int(hit.min()):,} steps")
+        else:
+            curve = (f"none of {len(runs)} runs reaches (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}); the best "
+                     f"direct reach {runs['best direct reach'].max():.1f} % by step {int(runs['last step tested'].max()):,}")
+        parts.append(f"{label} (n = {row['n']}): {curve}; final mean steps {row['mean steps']:.0f}, "
+                     f"{row[CONSTANT_COLUMN] or 'not diagnosed'} acting as a constant; {row['reaches']}")
+    return "; ".join(parts) + "." if parts else "No runs yet."
+
+
+def saturation_sentence(thesis_records: dict[str, list[dict]], curves: pd.DataFrame) -> str:
+    """The final saturated share and action spread of the thesis' end-to-end runs (``thesis_records``,
+    where their records are diagnosed) beside those of each experiment of ``curves``."""
+    parts = []
+    for runs in thesis_records.values():
+        final = [r["diagnostics"]["final"] for r in runs if (r.get("diagnostics") or {}).get("final", {}).get("action_spread") is not None]
+        if not runs:
+            continue
+        label = runs[0]["label"]
+        if not final:
+            parts.append(f"{label}: its records predate the diagnostics")
+            continue
+        parts.append(f"{label}: saturated share {np.mean([d['saturated_share'] for d in final]):.2f}, spread "
+                     f"{np.mean([d['action_spread'] for d in final]):.3f}, {sum(d['constant'] for d in final)} of {len(final)} "
+                     "acting as a constant")
+    last = curves.sort_values("step").groupby(["label", "run"], sort=False).tail(1)
+    for label, group in last.groupby("label", sort=False):
+        parts.append(f"{label}: saturated share {group['saturated share'].mean():.2f}, spread "
+                     f"{group['action spread'].mean():.3f}, {int(group['constant'].sum())} of {len(group)} acting as a constant")
+    return ("Final actors (means over runs): " + "; ".join(parts) + ".") if parts else "No diagnosed runs yet."
+
+
+__all__ = ["CURVE_COLUMNS", "curve_table", "first_reach", "reach_curves", "reach_sentences", "saturation_curves",
+           "saturation_sentence"]

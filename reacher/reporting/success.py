@@ -252,8 +252,8 @@ def with_verdicts(table: pd.DataFrame) -> pd.DataFrame:
 def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
     """``table`` (from :func:`success_table`, the best constant action's row included) with a
     ``reaches`` column: "reaches" where a row's mean steps are below the best constant action's
-    and none of its runs is at a corner (a closed-loop reach, which neither a spinning arm nor a
-    fixed action passes), else which of the two it misses."""
+    and none of its runs is at a corner or acts as a constant (a closed-loop reach, which neither a
+    spinning arm nor a fixed action passes), else which of these it misses."""
     rows = table.set_index("experiment")
     best = rows.loc[EXPERIMENTS["reference_constant"].label, "mean steps"]
 
@@ -267,6 +267,9 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
             misses.append("its corners not checked")
         elif count[0]:
             misses.append(f"{row['runs at a corner']} runs at a corner")
+        constant = corner_count(row.get(CONSTANT_COLUMN, ""))
+        if constant is not None and constant[0]:
+            misses.append(f"{row[CONSTANT_COLUMN]} runs acting as a constant")
         if row["mean steps"] >= best:
             misses.append(f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}")
         return "does not reach: " + "; ".join(misses) if misses else "reaches"

@@ -53,11 +53,14 @@ def probe_frames(states: torch.Tensor, background_noise: bool = False) -> torch.
 
 @torch.no_grad()
 def action_spread(actor: nn.Module, observations: torch.Tensor) -> dict[str, Any]:
-    """The mean action over the probe observations, the smaller of the components' standard
-    deviations across them, and whether that makes a constant policy (:data:`CONSTANT_SPREAD`)."""
+    """The mean action over the probe observations, each component's standard deviation across
+    them, the larger of the two (the spread), and whether that makes a constant policy
+    (:data:`CONSTANT_SPREAD`: both components nearly the same whatever the actor sees)."""
     actions = actor(observations).clamp(-1.0, 1.0)
-    spread = float(actions.std(dim=0).min())
-    return {"mean_action": [round(float(a), 4) for a in actions.mean(dim=0)], "action_spread": spread,
+    deviations = actions.std(dim=0)
+    spread = float(deviations.max())
+    return {"mean_action": [round(float(a), 4) for a in actions.mean(dim=0)],
+            "action_sd": [round(float(d), 4) for d in deviations], "action_spread": spread,
             "constant": spread < CONSTANT_SPREAD}
 
 

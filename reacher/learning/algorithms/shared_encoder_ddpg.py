@@ -9,6 +9,8 @@ and stayed there (tanh′ ≈ 1e-8). Here, as in DrQ-v2:
 - one encoder, trained by the critic's loss alone; the actor reads its features detached
   (``encoder="shared"``; ``"separate"`` gives the actor a front of its own, trained through ∂Q/∂a);
 - each head behind a Linear → 50 + LayerNorm + tanh trunk, on frames centred to x/255 − 0.5;
+- a linear actor output with Hausknecht & Stone's inverting gradients where DrQ-v2 has tanh: with
+  tanh one action sat at its bound on every frame within a few hundred updates here;
 - a replay memory of uint8 frames holding n-step returns; a larger batch; twin critics with the
   target action smoothed (TD3); Gaussian exploration that decays; random shifts of the frames.
 
@@ -141,7 +143,8 @@ class SharedEncoderDDPG:
             next_actions = self.actor(self.actor_features(bootstrap_frames, bootstrap_features))
             if hp.twin_critics:
                 noise = torch.randn(next_actions.shape, generator=self.generator, device=self.device) * TARGET_NOISE
-                next_actions = (next_actions + noise.clamp(-TARGET_NOISE_CLIP, TARGET_NOISE_CLIP)).clamp(-1.0, 1.0)
+                next_actions = next_actions + noise.clamp(-TARGET_NOISE_CLIP, TARGET_NOISE_CLIP)
+            next_actions = next_actions.clamp(-1.0, 1.0)  # a linear head's (actor_output="inverting") may overshoot
             targets = returns + continuations * self.critic_target(bootstrap_features, next_actions).min(dim=0).values
         # critics and encoder: minimise Σ_j (1/N) Σ_i (y_i − Q_j(s_i, a_i))² (+ the thesis' L2 where set)
         critic_loss = ((self.critic(features, actions) - targets) ** 2).mean(dim=1).sum()

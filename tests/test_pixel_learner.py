@@ -1,0 +1,126 @@
+"""Beyond the thesis, the pixel learner (``SharedEncoderDDPG``): its n-step replay, its exact resume,
+its actions against the thesis' two-front actor's, and the learning curve its runs keep."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from reacher.experiments import run_experiments, run_specs
+from reacher.learning.algorithms.diagnostics import action_spread, actor_saturation, probe_frames, probe_states
+from reacher.learning.replay import NStepReturns
+from reacher.learning.training import train
+from reacher.profiles import PIXEL_LEARNER, get_profile
+
+pytestmark = pytest.mark.usefixtures("no_orphans")
+PIXELS = "reacher/PixelPlanarReacher-v0"
+
+
+def test_n_step_rows_sum_the_discounted_rewards_and_bootstrap_from_the_state_after_them():
+    returns, gamma = NStepReturns(3, 0.5), 0.5
+    rows = [returns.add(f"s{t}", t, float(t + 1), f"s{t + 1}", False, False) for t in range(4)]
+    assert rows[0] == rows[1] == []  # two rewards in: no row complete yet
+    assert rows[2] == [("s0", 0, 1 + gamma * 2 + gamma ** 2 * 3, "s3", gamma ** 3)]
+    assert rows[3] == [("s1", 1, 2 + gamma * 3 + gamma ** 2 * 4, "s4", gamma ** 3)]
+    # the episode ends in a terminal state: the pending rows leave, shorter, without a bootstrap
+    last = returns.add("s4", 4, 5.0, "s5", True, True)
+    assert last == [("s2", 2, 3 + gamma * 4 + gamma ** 2 * 5, "s5", 0.0), ("s3", 3, 4 + gamma * 5, "s5", 0.0),
+                    ("s4", 4, 5.0, "s5", 0.0)]
+    # cut short by the time limit: they bootstrap from the last state, discounted by their length
+    cut = NStepReturns(3, gamma)
+    cut.add("a", 0, 1.0, "b", False, False)
+    assert cut.add("b", 1, 1.0, "c", False, True) == [("a", 0, 1 + gamma, "c", gamma ** 2), ("b", 1, 1.0, "c", gamma)]
+    with pytest.raises(ValueError, match="n_step=0"):
+        NStepReturns(0, gamma)
+
+
+def test_the_pixel_learner_resumes_exactly_and_its_networks_move(tmp_path, one_thread):
+    """A run stopped where an episode ended goes on exactly as one that did not stop: the uint8
+    frame memory with its n-step rows, the shared encoder, the twin critics, the noise's and the
+    shifts' generators."""
+    short = {**PIXEL_LEARNER, "max_episode_steps": 100, "warmup_steps": 100, "batch_size": 8, "replay_size": 1000}
+    straight = train("shared_encoder_ddpg", PIXELS, steps=300, seed=1, progress=False, device="cpu", **short)
+    split = int(straight.record["step"].iloc[1])  # where the second episode ended, past the warm-up
+    assert 100 < split < 300
+    checkpoint = tmp_path / "learner.pt"
+    train("shared_encoder_ddpg", PIXELS, steps=split, seed=1, progress=False, device="cpu", checkpoint=checkpoint, **short)
+    resumed = train("shared_encoder_ddpg", PIXELS, steps=300, seed=1, progress=False, device="cpu",
+                    checkpoint=checkpoint, **short)
+    columns = ["episode", "success", "return", "length", "step"]
+    assert resumed.record[columns].equals(straight.record[columns])
+    for a, b in zip([*straight.actor.parameters(), *straight.critic.parameters()],
+                    [*resumed.actor.parameters(), *resumed.critic.parameters()]):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    fresh = train("shared_encoder_ddpg", PIXELS, steps=100, seed=1, progress=False, device="cpu", **short)
+    moved = max(float((a - b).abs().max()) for a, b in zip(straight.critic.parameters(), fresh.critic.parameters()))
+    assert moved > 1e-4  # 100 updates (100 steps at update_every 2, less the warm-up) moved encoder and critics
+
+
+def final_actions(method: str, seed: int, updates: int) -> dict:
+    """Saturation and action spread over 256 probe frames of ``method``'s actor after 500 warm-up
+    steps and ``updates`` updates (one a step) on pixels: the thesis' DDPG with its own values, the
+    pixel learner with :data:`PIXEL_LEARNER`'s."""
+    overrides = {**(PIXEL_LEARNER if method == "shared_encoder_ddpg" else {}), "warmup_steps": 500, "update_every": 1}
+    result = train(method, PIXELS, steps=500 + updates, seed=seed, progress=False, device="cpu", **overrides)
+    frames = probe_frames(probe_states(256, seed=7))
+    return {**actor_saturation(result.actor, frames), **action_spread(result.actor, frames)}
+
+
+@pytest.mark.parametrize("seed", [0])
+def test_the_pixel_learners_actions_depend_on_the_frame_where_the_thesis_actor_is_a_corner(seed, one_thread):
+    """After UPDATES updates on pixels the thesis' two-front DDPG maps every probe frame to one
+    corner of the action square (measured: seeds …), while the pixel learner, its encoder shared
+    and trained by the critic, is not saturated on every frame and its actions differ across them
+    (measured: …). False-failure rate: …"""
+    thesis = final_actions("ddpg", seed, UPDATES)
+    learner = final_actions("shared_encoder_ddpg", seed, UPDATES)
+    assert thesis["constant"] and thesis["at_corner"] and thesis["action_spread"] < 0.02, thesis
+    assert learner["saturated_share"] < 0.95 and learner["action_spread"] > 0.1 and not learner["constant"], learner
+
+
+def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, one_thread):
+    """A run whose protocol keeps a learning curve, killed after one point was tested and resumed from
+    a checkpoint past that point (as a run carried across machines is), records that point as it was
+    tested, not again on the later actor its checkpoint holds; its record holds the diagnostics on
+    frames at every point, and its progress files are gone."""
+    changes = {"pixel_ablation_steps": 2600, "curve_points": 2, "test_episodes": 4}
+    arguments = ["pixel_ablation_full", "--profile", "smoke", "--processes", "1",
+                 *(f"--set={name}={value}" for name, value in changes.items())]
+    smoke = get_profile("smoke", **changes)
+    straight_dir, resumed_dir = tmp_path / "straight", tmp_path / "resumed"
+    environment = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-m", "reacher.experiments", "run", *arguments], check=True, capture_output=True,
+                   env={**environment, "REACHER_OUTPUT": str(straight_dir)})
+    sweep = subprocess.Popen([sys.executable, "-m", "reacher.experiments", "run", *arguments],
+                             env={**environment, "REACHER_OUTPUT": str(resumed_dir)}, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True)
+    os.environ["REACHER_OUTPUT"] = str(resumed_dir)
+    try:
+        spec = run_specs("pixel_ablation_full", smoke)[0]
+        deadline = time.monotonic() + 300
+        while not spec.curve_progress().exists() and time.monotonic() < deadline and sweep.poll() is None:
+            time.sleep(0.05)
+        os.killpg(sweep.pid, signal.SIGKILL)
+        sweep.wait()
+        assert spec.curve_progress().exists() and not spec.path().exists(), "the run was not killed between its points"
+        # what a longer run leaves when it is stopped: its checkpoint past the point already tested
+        config = spec.config
+        train(config["method"], config["env_id"], steps=2400, seed=spec.seed, device="cpu", progress=False,
+              checkpoint=spec.checkpoint(), **config["hyperparameters"])
+        resumed = run_experiments("pixel_ablation_full", smoke, processes=1, progress=False)["pixel_ablation_full"][0]
+        assert not any(path.exists() for path in spec.progress_files())
+    finally:
+        del os.environ["REACHER_OUTPUT"]
+    straight = json.loads(next((straight_dir / "results" / "smoke" / "pixel_ablation_full").glob("*.json")).read_text())
+    point, = straight["diagnostics"]["curve"]
+    assert point["step"] == 1300 and len(point["episode_steps"]) == config["curve_episodes"]
+    clock = "training_wall_time"  # the only thing a resumed run may differ in
+    assert [{k: v for k, v in p.items() if k != clock} for p in resumed["diagnostics"]["curve"]] == [
+        {k: v for k, v in point.items() if k != clock}]
+    for stage in ("early", "final"):
+        assert {"saturated_share", "action_spread", "action_sd", "constant", "sign_agreement"} <= set(straight["diagnostics"][stage])
