@@ -139,3 +139,26 @@ def test_a_declared_row_without_runs_says_so_and_a_partial_one_counts_its_runs()
     assert (row["n"], row["verdict"], row["thesis mean"]) == (0, "no runs yet", 49.40)
     assert row["protocol"] == our_protocol("physical_ddpg", smoke) and row["protocol"].startswith(f"{smoke.physical_runs} runs ×")
     assert our_protocol("physical_ddpg", smoke, done=1).startswith(f"1 of {smoke.physical_runs} runs done: ")
+
+
+def test_the_statistics_of_the_field_on_scores_worked_by_hand(monkeypatch):
+    from reacher.reporting import tables
+    from reacher.reporting.statistics import (
+        bootstrap, iqm, performance_profile, probability_of_improvement, student_t_quantile, t_interval,
+    )
+
+    assert student_t_quantile(0.975, 4) == pytest.approx(2.7764, abs=1e-3)  # the t table's values
+    assert student_t_quantile(0.975, 14) == pytest.approx(2.1448, abs=1e-3)
+    low, high = t_interval([30, 35, 88, 87, 80])  # mean 64, SD √839.5 = 28.97: 64 ± 2.7764 · 28.97 / √5
+    assert (low, high) == pytest.approx((64 - 35.98, 64 + 35.98), abs=0.02)
+    assert iqm([0, 1, 2, 3, 4, 5, 6, 100]) == pytest.approx(3.5)  # the lowest and highest two dropped
+    assert probability_of_improvement([1, 2, 3], [2, 2, 2]) == pytest.approx(0.5)
+    assert probability_of_improvement([5, 6], [1, 2]) == 1.0
+    assert bootstrap([7, 7, 7, 7]) == (7.0, 7.0)
+    low, high = bootstrap([0, 10, 20, 30, 40, 50, 60, 70], statistic="mean")
+    assert 10 < low < 35 < high < 60
+    np.testing.assert_allclose(performance_profile([10, 50, 90], [0, 10, 50, 95]), [1, 2 / 3, 1 / 3, 0])
+    a, b = [93, 92, 94, 90, 95], [30, 35, 88, 87, 80]
+    exact = tables.permutation_p_value(a, b)
+    monkeypatch.setattr(tables, "EXACT_SPLITS", 100)  # C(10, 5) = 252 splits: drawn instead of enumerated
+    assert tables.permutation_p_value(a, b) == pytest.approx(exact, abs=0.02)

@@ -132,13 +132,26 @@ def corner_of_each_run(records: list[dict], env_id: str = "reacher/PlanarReacher
     return [matching_corner(record["tests"][0], env_id) for record in records]
 
 
-def permutation_p_value(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
-    """Two-sided exact permutation test of the difference of two means: the share of all splits of
-    the pooled values into groups of len(a) and len(b) whose difference is at least as large."""
+EXACT_SPLITS: int = 200_000
+"""Up to this many splits a permutation test enumerates them all; beyond (15 runs against 15:
+1.6e8) it draws this many at random."""
+
+
+def permutation_p_value(a: np.ndarray | list[float], b: np.ndarray | list[float], seed: int = 0) -> float:
+    """Two-sided permutation test of the difference of two means: the share of the splits of the
+    pooled values into groups of len(a) and len(b) whose difference is at least as large; exact
+    (every split) up to :data:`EXACT_SPLITS` splits, else over that many random ones."""
     from itertools import combinations
+    from math import comb
 
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     pooled, observed = np.concatenate([a, b]), abs(a.mean() - b.mean())
+    if comb(len(pooled), len(a)) > EXACT_SPLITS:
+        rng = np.random.default_rng(seed)
+        splits = np.argsort(rng.random((EXACT_SPLITS, len(pooled))), axis=1)
+        first = pooled[splits[:, :len(a)]].mean(axis=1)
+        second = pooled[splits[:, len(a):]].mean(axis=1)
+        return float(np.mean(np.abs(first - second) >= observed - 1e-12))
     total, extreme = 0, 0
     for chosen in combinations(range(len(pooled)), len(a)):
         mask = np.zeros(len(pooled), bool)
