@@ -82,6 +82,10 @@ def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
     assert verdict(row(1, 60.0, float("nan"), float("nan"), 0), random, corners, 87.0) == (
         "one run, no interval: above every corner's level; 60 % against the thesis' 87 %")
     assert verdict(row(4, 37.0, 35.0, 39.0, 4), random, corners, 74.67) == "every run at a corner"
+    # the best constant action on the row's own test episodes outranks the reference row's level
+    from reacher.reporting.success import SAME_EPISODES_COLUMN
+    own = {**row(5, 90.0, 85.0, 95.0, 0, steps=350.0), SAME_EPISODES_COLUMN: 342.8}
+    assert verdict(own, random, corners, 49.4, best) == "no better than the best constant action (mean steps 350 ≥ 343)"
     assert verdict({"n": 0}, random, corners, 50.0) == "no runs yet"
 
 

@@ -29,6 +29,9 @@ CONSTANT_COLUMN = "runs acting as a constant"
 """The column that counts the runs whose actor acts as one constant action (any, not only a
 corner: its final diagnostics' action spread across the probe states is ≈ 0), "not diagnosed"
 where a run's record predates those diagnostics."""
+SAME_EPISODES_COLUMN = "best constant's mean steps (same episodes)"
+"""The best constant action's mean steps on a row's own test episodes: what its verdict and its
+reach compare the row's mean steps with (the reference row's are measured on other episodes)."""
 NOT_RECORDED = "not recorded"
 """The direct reach of a row whose records predate the per-episode steps it needs."""
 MARK = "*"
@@ -79,20 +82,23 @@ def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | No
     episode's steps; the corners and ``best`` are the constant actions it discounts)."""
     scores = scores_table(records)
     constants = CORNERS + ((best,) if best is not None else ())
-    corners, reach, constant = [], [], []
+    corners, reach, constant, best_steps = [], [], [], []
     for name, runs in records.items():
         for record in runs:
             planar = record["config"].get("env_id", PLANAR) in PLANAR_DYNAMICS
             final = (record.get("diagnostics") or {}).get("final", {})
             for test in record["tests"]:
                 constant.append(final.get("constant"))
+                best_steps.append(float(reference_outcomes(test["episodes"], test["test_seed"], tuple(best))[0].mean())
+                                  if planar and best is not None else float("nan"))
                 corner = matching_corner(test) if planar else None
                 corners.append((corner_label(corner) if corner else "") if planar else None)
                 measured = direct_reach(test, constants) if planar else None
                 reach.append(100 * measured[0] if measured else float("nan"))
     return scores.assign(corner=pd.Series(corners, index=scores.index, dtype=object),
                          **{"direct reach": pd.Series(reach, index=scores.index, dtype=float),
-                            "constant": pd.Series(constant, index=scores.index, dtype=object)})
+                            "constant": pd.Series(constant, index=scores.index, dtype=object),
+                            SAME_EPISODES_COLUMN: pd.Series(best_steps, index=scores.index, dtype=float)})
 
 
 def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
@@ -141,7 +147,7 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
                "SD": success.std(ddof=1) if len(success) > 1 else float("nan"),
                "max": success.max(), "min": success.min(), "interval": kind, "low": low, "high": high,
                "mean steps": group["mean_steps"].mean(), "runs at a corner": "", CONSTANT_COLUMN: "",
-               "direct reach": "", "protocol": (protocols or {}).get(label, "")}
+               "direct reach": "", SAME_EPISODES_COLUMN: float("nan"), "protocol": (protocols or {}).get(label, "")}
         if "corner" in group:
             if group["corner"].isna().any():
                 row["runs at a corner"] = "not checked"
@@ -152,6 +158,8 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
                 constant = group.groupby("run")["constant"].first()
                 row[CONSTANT_COLUMN] = ("not diagnosed" if constant.isna().any()
                                         else f"{int(constant.astype(bool).sum())} of {len(constant)}")
+            if SAME_EPISODES_COLUMN in group and group[SAME_EPISODES_COLUMN].notna().all():
+                row[SAME_EPISODES_COLUMN] = group[SAME_EPISODES_COLUMN].mean()
             reach = group["direct reach"].dropna()
             row["direct reach"] = (NOT_RECORDED if reach.empty else round(float(reach.mean()), 1) if len(reach) == len(group)
                                    else f"{reach.mean():.1f} ({len(reach)} of {len(group)} tests)")
@@ -161,7 +169,7 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
 
 
 SUMMARY_COLUMNS = ["experiment", "n", "mean", "SD", "max", "min", "interval", "low", "high", "mean steps",
-                   "runs at a corner", CONSTANT_COLUMN, "direct reach", "protocol"]
+                   "runs at a corner", CONSTANT_COLUMN, "direct reach", SAME_EPISODES_COLUMN, "protocol"]
 
 
 def beside_thesis(table: pd.DataFrame, thesis: pd.DataFrame) -> pd.DataFrame:
@@ -199,7 +207,8 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     """A row's verdict from its interval and the reference levels, one rule for every table, in
     this order: every run at a corner, or acting as one constant; at the random policy's level (its
     interval and the random policy's overlap); at a corner's level (its interval holds a corner's
-    success); no better than the best constant action (mean steps at or above its ``best_steps``);
+    success); no better than the best constant action (mean steps at or above its mean steps on the
+    row's own test episodes, :data:`SAME_EPISODES_COLUMN`, else ``best_steps``, its reference row's);
     then where it lies against the corners, and against the thesis' mean. Where some of its runs
     are at a corner or act as a constant, it starts by saying how many, so no such row reads as a
     plain "above". ``random``: the random policy's (mean, low, high); ``corners``: each corner's
@@ -223,6 +232,8 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
         return single + "at the random policy's level" + beside
     if any(low <= level <= high for level in corners):
         return single + "at a corner's level" + beside
+    own = row.get(SAME_EPISODES_COLUMN, np.nan)
+    best_steps = own if not pd.isna(own) else best_steps
     if best_steps is not None and not pd.isna(row.get("mean steps", np.nan)) and row["mean steps"] >= best_steps:
         return single + (f"no better than the best constant action (mean steps {row['mean steps']:.0f} ≥ "
                          f"{best_steps:.0f})") + beside
@@ -270,8 +281,10 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
         constant = corner_count(row.get(CONSTANT_COLUMN, ""))
         if constant is not None and constant[0]:
             misses.append(f"{row[CONSTANT_COLUMN]} runs acting as a constant")
-        if row["mean steps"] >= best:
-            misses.append(f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {best:.0f}")
+        own = row.get(SAME_EPISODES_COLUMN, np.nan)
+        level = own if not pd.isna(own) else best  # on the row's own episodes where measured
+        if row["mean steps"] >= level:
+            misses.append(f"mean steps {row['mean steps']:.0f} ≥ the best constant action's {level:.0f}")
         return "does not reach: " + "; ".join(misses) if misses else "reaches"
 
     return table.assign(reaches=[reaches(row) for _, row in table.iterrows()])
@@ -328,6 +341,6 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
                       how="left").fillna({"thesis": ""})
 
 
-__all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
+__all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "SAME_EPISODES_COLUMN", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
            "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels", "reference_scores",
            "score_summary", "success_table", "verdict", "with_verdicts"]
