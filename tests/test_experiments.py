@@ -366,3 +366,24 @@ def test_a_resumed_runs_cost_counts_the_training_of_every_attempt():
     cost = protocol_cost("full", "full", ["endtoend_async_ddpg"]).set_index("experiment").loc["endtoend_async_ddpg"]
     assert cost["core-hours"] * 3600 == pytest.approx(record["training_wall_time"], rel=1e-9)  # lockstep: one core
     assert "1 resumed" in cost["measured on"]
+
+
+def test_a_damaged_record_or_checkpoint_is_named_with_what_to_do(output):
+    """A record cut short is not counted as a run, and reading it names the file and --force; a
+    checkpoint cut short does not break the listing, which names it; ``train`` refuses a negative seed."""
+    run_experiments("reference_random", "smoke", processes=1, progress=False)
+    record = run_specs("reference_random", SMOKE)[0].path()
+    record.write_bytes(record.read_bytes()[:300])
+    spec = run_specs("physical_ddpg", SMOKE)[0]
+    spec.checkpoint().parent.mkdir(parents=True, exist_ok=True)
+    spec.checkpoint().write_bytes(b"PK\x03\x04 cut short")
+    listing = subprocess.run([sys.executable, "-m", "reacher.experiments", "list", "--profile", "smoke"],
+                             env={**os.environ, "REACHER_OUTPUT": str(output)}, capture_output=True, text=True,
+                             check=True).stdout
+    lines = {line.split()[0]: line for line in listing.splitlines()}
+    assert lines["reference_random"].endswith(f" 0/1; damaged, to delete or rerun with --force: {record.name}")
+    assert "damaged checkpoint" in lines["physical_ddpg"] and spec.checkpoint().name in lines["physical_ddpg"]
+    with pytest.raises(ValueError, match=f"{record.name} is not a whole record.*--force"):
+        load_records("reference_random", SMOKE)
+    with pytest.raises(ValueError, match="seed=-1; expected an int ≥ 0"):
+        train("ddpg", steps=10, seed=-1, progress=False)

@@ -3,23 +3,26 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import signal
 import sys
 
 from reacher.experiments.catalogue import EXPERIMENTS
+from reacher.experiments.records import read_record
 from reacher.experiments.runs import RunSpec, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 from reacher.learning.checkpoints import load_checkpoint
-from reacher.profiles import get_profile
+from reacher.profiles import get_profile, parse_settings
 
 
 def progress_so_far(spec: RunSpec) -> str | None:
     """How far a run without a record got, as its checkpoint says (a sweep resumes it from there):
     ``"130,000 of 200,000 steps"``; None where it has no checkpoint."""
     # the run's own checkpoint; before it exists, the one of its early stage (the diagnostics' step)
-    saved = next((state for state in map(load_checkpoint, spec.checkpoints()) if state is not None), None)
+    try:
+        saved = next((state for state in map(load_checkpoint, spec.checkpoints()) if state is not None), None)
+    except ValueError as error:
+        return f"none readable: {error}"
     if saved is None:
         return None
     for unit, total in (("step", "steps"), ("batches", "batches")):
@@ -56,11 +59,18 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(f"error: {error}")
         for name, declared in EXPERIMENTS.items():
             specs = run_specs(declared, profile, args.device)
-            found = sum(spec.path().exists() for spec in specs)
+            found, damaged = 0, []
+            for spec in (spec for spec in specs if spec.path().exists()):
+                try:
+                    read_record(spec.path())
+                    found += 1
+                except ValueError:
+                    damaged.append(spec.path().name)
             resumed = [where for spec in specs if not spec.path().exists() and (where := progress_so_far(spec))]
             print(f"{name:40s} {declared.label} ({declared.method}, {declared.env_id}, thesis "
                   f"{declared.thesis_section}) {found}/{len(specs)}"
-                  + (f"; {len(resumed)} to resume: {', '.join(resumed)}" if resumed else ""))
+                  + (f"; {len(resumed)} to resume: {', '.join(resumed)}" if resumed else "")
+                  + (f"; damaged, to delete or rerun with --force: {', '.join(damaged)}" if damaged else ""))
         return
     # `kill`, a cluster's scheduler or a session's end sends SIGTERM: stop the pool's runs as Ctrl-C does,
     # or its processes go on computing the runs in progress and those queued behind them
@@ -68,13 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     # a shell script's `cmd &` starts it with SIGINT ignored: `kill -INT` stops it as Ctrl-C does all the same
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        overrides = {}
-        for item in args.set:
-            name, equals, value = item.partition("=")
-            if not equals:
-                raise ValueError(f"--set {item!r}; expected NAME=VALUE")
-            overrides[name] = json.loads(value)
-        profile = get_profile(args.profile, **overrides)
+        profile = get_profile(args.profile, **parse_settings(args.set))
         run_experiments(args.names, profile, args.processes, args.force, args.device, backend=args.backend,
                         address=args.address, core_hours=math.inf)  # named: asked for
     except KeyboardInterrupt:

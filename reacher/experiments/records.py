@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -12,16 +13,24 @@ from reacher.experiments.runs import run_specs
 from reacher.profiles import Profile, get_profile
 
 
+def read_record(path: Path) -> dict:
+    """The record at ``path``; ``ValueError`` naming the file where it is not a whole record (a
+    copy cut short, an edit), and what to do about it."""
+    try:
+        record = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path} is not a whole record ({error}); delete it, or run its experiment with --force, "
+                         "to compute the run again") from None
+    if not isinstance(record, dict) or "tests" not in record:
+        raise ValueError(f"{path} is not a run's record (no tests); delete it, or run its experiment with --force")
+    return record
+
+
 def load_records(name: str | Experiment, profile: str | Profile = "quick", device: str = "cpu") -> list[dict]:
     """The finished runs of experiment ``name`` under ``profile`` (only those of its current
-    protocol), in run order."""
+    protocol), in run order. Raises ``ValueError`` naming a damaged record (:func:`read_record`)."""
     profile = get_profile(profile) if isinstance(profile, str) else profile
-    records = []
-    for spec in run_specs(name, profile, device):
-        path = spec.path()
-        if path.exists():
-            records.append(json.loads(path.read_text()))
-    return records
+    return [read_record(spec.path()) for spec in run_specs(name, profile, device) if spec.path().exists()]
 
 
 def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:

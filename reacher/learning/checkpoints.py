@@ -24,6 +24,12 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
 
 
 def load_checkpoint(path: Path | None) -> dict[str, Any] | None:
+    """The state saved at ``path`` (None where there is none); ``ValueError`` naming the file where
+    it cannot be read (a copy cut short)."""
     if path is None or not Path(path).exists():
         return None
-    return torch.load(path, map_location="cpu", weights_only=False)
+    try:
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except (RuntimeError, EOFError, OSError, ValueError) as error:
+        raise ValueError(f"{path} is a damaged checkpoint ({error}); delete it to start its run afresh, "
+                         "or run its experiment with --force") from None

@@ -90,6 +90,8 @@ def train(algorithm: str, env_id: str = "reacher/PlanarReacher-v0", steps: int =
         raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {sorted(ALGORITHMS)}")
     if not (isinstance(steps, int) and steps > 0):
         raise ValueError(f"steps={steps!r}; expected a positive int")
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+        raise ValueError(f"seed={seed!r}; expected an int ≥ 0 (it seeds numpy's and torch's generators)")
     hyperparameters = get_hyperparameters(**overrides)
     cls = ALGORITHMS[algorithm]
     # "auto" means CUDA where the algorithm can use it: the baseline, and the parallel variants in

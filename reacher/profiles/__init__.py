@@ -11,9 +11,9 @@ from reacher.profiles.hyperparameters import (
     ADDED_HYPERPARAMETERS, CHOICES, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
     PIXEL_LEARNER, PIXEL_LEARNER_SOURCES, StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
 )
-from reacher.profiles.profile import PROFILES, SCALES, Profile, get_profile
+from reacher.profiles.profile import PROFILES, SCALES, Profile, get_profile, parse_settings
 
 __all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES", "PROFILES",
            "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "checked_replace",
-           "get_hyperparameters", "get_profile", "key_hyperparameters"]
+           "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings"]

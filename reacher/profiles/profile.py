@@ -11,6 +11,7 @@ a profile by name and may override any single number of it::
 from __future__ import annotations
 
 import math
+import json
 from dataclasses import dataclass
 from typing import Any
 
@@ -235,6 +236,22 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
 
 PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for field, values in _VALUES.items()})
                                 for i, name in enumerate(SCALES)}
+
+
+def parse_settings(items: list[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` settings of a command line (``--set``) as a dict: each value read as JSON
+    (``5``, ``2.5``, ``true``, ``[1, 2]``, ``"text"``), else kept as the text it is (``cuda``); the
+    field it sets checks its type. Raises ``ValueError`` for an item without ``=`` or a name."""
+    settings: dict[str, Any] = {}
+    for item in items:
+        name, equals, value = item.partition("=")
+        if not equals or not name.isidentifier():
+            raise ValueError(f"--set {item!r}; expected NAME=VALUE, e.g. --set physical_runs=5")
+        try:
+            settings[name] = json.loads(value)
+        except json.JSONDecodeError:
+            settings[name] = value
+    return settings
 
 
 def get_profile(name: str, **overrides: Any) -> Profile:

@@ -21,7 +21,7 @@ from jupyter_client.manager import AsyncKernelManager
 from jupyter_core.paths import jupyter_runtime_dir
 
 from reacher import paths
-from reacher.profiles import PROFILES, Profile, get_profile
+from reacher.profiles import PROFILES, Profile, get_profile, parse_settings
 
 PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
     "device": ("a torch device's name such as 'auto', 'cpu' or 'cuda'", lambda v: isinstance(v, str)),
@@ -150,14 +150,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     import papermill
 
-    extra: dict[str, Any] = {}
-    for item in args.set:
-        name, _, value = item.partition("=")
-        try:
-            extra[name] = json.loads(value)
-        except json.JSONDecodeError:
-            extra[name] = value
-    notebooks = [_find(n) for n in args.only] if args.only else notebook_paths()
+    try:
+        extra = parse_settings(args.set)
+        notebooks = [_find(n) for n in args.only] if args.only else notebook_paths()
+    except ValueError as error:
+        parser.error(str(error))  # the usage and the message, no traceback
     for path in notebooks:
         parameters = dict(extra)
         if args.rerun and "rerun" in papermill.inspect_notebook(str(path)):
