@@ -170,11 +170,17 @@ def test_environments_of_another_connection_are_not_reachable(server):
     second.close()
 
 
+OVERFLOWING = b'{"op": "step", "arrays": [{"name": "a", "dtype": "float32", "shape": [16777216, 16777216, 16777216, 16777216]}]}'
+
+
 @pytest.mark.parametrize("frame, message", [
     (b"HTTP/1.1 200 OK\r\n\r\n", "expected b'RCH1'"),
     (struct.pack(">4sI", b"RCH1", 10_000_000), "larger than the limit"),
     (struct.pack(">4sI", b"RCH1", 9) + struct.pack(">I", 5) + b"{oops", "not UTF-8 JSON"),
     (struct.pack(">4sI", b"RCH1", 10) + struct.pack(">I", 2) + b"[]" + b"xxxx", "expected an object"),
+    # a declared shape whose element count overflows int64 (numpy's product wrapped to 0: no reply)
+    (struct.pack(">4sI", b"RCH1", 4 + len(OVERFLOWING)) + struct.pack(">I", len(OVERFLOWING)) + OVERFLOWING,
+     "needs 316912650057057350374175801344 bytes"),
 ])
 def test_undecodable_frames_get_an_error_reply_then_a_closed_connection(server, frame, message):
     sock = raw_connection(server)

@@ -19,6 +19,7 @@ are refused before they are read.
 from __future__ import annotations
 
 import json
+import math
 import socket
 import struct
 from typing import Any
@@ -94,7 +95,7 @@ def decode_body(body: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
                 and all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 1 << 24 for n in item["shape"])):
             raise ProtocolError(f"bad array description {item!r}; expected name, dtype in {ARRAY_DTYPES} and a shape")
         dtype = np.dtype(item["dtype"]).newbyteorder("<")
-        size = int(np.prod(item["shape"], dtype=np.int64)) * dtype.itemsize
+        size = math.prod(item["shape"]) * dtype.itemsize  # Python ints: a declared shape cannot overflow
         if offset + size > len(body):
             raise ProtocolError(f"array {item['name']!r} needs {size} bytes, the frame has {len(body) - offset} left")
         arrays[item["name"]] = np.frombuffer(body, dtype=dtype, count=size // dtype.itemsize, offset=offset) \

@@ -331,12 +331,16 @@ class ServerProcess:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m reacher.server", description="The reacher simulation server.")
-    parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=5555)
-    parser.add_argument("--max-envs", type=int, default=ServerLimits.max_envs)
-    parser.add_argument("--max-connections", type=int, default=ServerLimits.max_connections)
-    parser.add_argument("--idle-timeout", type=float, default=ServerLimits.idle_timeout)
+    parser = argparse.ArgumentParser(prog="python -m reacher.server", description="The reacher simulation server.",
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--host", default="127.0.0.1", help="address to listen on (0.0.0.0: every interface)")
+    parser.add_argument("--port", type=int, default=5555, help="TCP port to listen on")
+    parser.add_argument("--max-envs", type=int, default=ServerLimits.max_envs,
+                        help="environments open at once over all connections; more are refused")
+    parser.add_argument("--max-connections", type=int, default=ServerLimits.max_connections,
+                        help="clients connected at once; more are refused")
+    parser.add_argument("--idle-timeout", type=float, default=ServerLimits.idle_timeout,
+                        help="seconds a connection may stay silent before the server closes it")
     args = parser.parse_args(argv)
     limits = ServerLimits(max_envs=args.max_envs, max_connections=args.max_connections, idle_timeout=args.idle_timeout)
     SimulationServer(args.host, args.port, limits).serve_forever()
