@@ -77,8 +77,7 @@ def reach_curves(curves: pd.DataFrame, profile: str, references: dict[str, float
                  title=f"direct reach on the test episodes ({profile})")
     steps_ax.set(xlabel="environment steps", ylabel="mean steps per test episode", ylim=(0, 1050),
                  title=f"mean steps ({profile}; a failed episode counts 1000)")
-    reach_ax.legend(fontsize=7, loc="upper left")
-    figure.tight_layout()
+    _legend_below(figure, reach_ax)
     return figure
 
 
@@ -97,11 +96,18 @@ def saturation_curves(curves: pd.DataFrame, profile: str) -> Figure:
     spread_ax.axhline(CONSTANT_SPREAD, color="grey", ls=":", lw=1)
     saturated_ax.set(xlabel="environment steps", ylabel="share of probe frames, both actions saturated", ylim=(-0.02, 1.02),
                      title=f"saturation ({profile})")
-    spread_ax.set(xlabel="environment steps", ylabel="action spread (smaller SD across probe frames)",
+    spread_ax.set(xlabel="environment steps", ylabel="action spread (the larger action SD across probe frames)",
                   title=f"action spread ({profile}; dotted: a constant)")
-    saturated_ax.legend(fontsize=7)
-    figure.tight_layout()
+    _legend_below(figure, saturated_ax)
     return figure
+
+
+def _legend_below(figure: Figure, ax: plt.Axes) -> None:
+    """One legend for both panels, below them, where it covers no point."""
+    handles, labels = ax.get_legend_handles_labels()
+    rows = (len(labels) + 1) // 2
+    figure.tight_layout(rect=(0, 0.045 * rows + 0.02, 1, 1))
+    figure.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
 
 
 def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 70.0, steps: float = 200.0) -> str:
