@@ -71,16 +71,36 @@ def final_actions(method: str, seed: int, updates: int) -> dict:
     return {**actor_saturation(result.actor, frames), **action_spread(result.actor, frames)}
 
 
-@pytest.mark.parametrize("seed", [0])
-def test_the_pixel_learners_actions_depend_on_the_frame_where_the_thesis_actor_is_a_corner(seed, one_thread):
-    """After UPDATES updates on pixels the thesis' two-front DDPG maps every probe frame to one
-    corner of the action square (measured: seeds …), while the pixel learner, its encoder shared
-    and trained by the critic, is not saturated on every frame and its actions differ across them
-    (measured: …). False-failure rate: …"""
-    thesis = final_actions("ddpg", seed, UPDATES)
-    learner = final_actions("shared_encoder_ddpg", seed, UPDATES)
-    assert thesis["constant"] and thesis["at_corner"] and thesis["action_spread"] < 0.02, thesis
-    assert learner["saturated_share"] < 0.95 and learner["action_spread"] > 0.1 and not learner["constant"], learner
+LEARNER_UPDATES, THESIS_UPDATES = 500, 1000
+"""Updates before the check: the pixel learner's actions vary across frames from 500 on; the
+thesis' actor is at a corner by 500 in 4 of 5 seeds, and saturated on most frames by 1 000 in all."""
+
+
+def responsive(actions: dict) -> bool:
+    """Whether an actor's actions answer the frame: most probe frames unsaturated, and each action's
+    SD across them above 0.1 (a tenth of its half-range)."""
+    return actions["saturated_share"] < 0.5 and min(actions["action_sd"]) > 0.1
+
+
+def test_the_pixel_learners_actions_answer_the_frame_where_the_thesis_actor_saturates(one_thread):
+    """After 500 updates on pixels (seed 0) the pixel learner, its encoder shared and trained by
+    the critic, saturates on no probe frame and each of its actions varies across frames; after
+    1 000 the thesis' two-front DDPG does neither (seed 0: every frame at one corner).
+
+    Measured (``final_actions``, one thread, a loaded 2-core machine). The pixel learner after 500
+    updates, seeds 0–5: saturated share 0.00 each, each action's SD 0.48–0.73. The thesis' DDPG
+    after 500 updates, seeds 0–3: every frame at one corner, spread ≤ 1.6e-6; seed 4: 26 % of frames
+    saturated, SDs 0.91 and 0.75 (responsive, so 500 would be too few); after 1 000: seed 0 every
+    frame at a corner (spread 5e-9), seed 1 too (1.4e-6), seed 4 79 % saturated, the elbow's SD 0.006. No
+    measured seed fails the side it checks (0 of 6 and 0 of 3). The run is deterministic on
+    one thread, so a busy machine changes nothing; a CPU with other kernels (AVX-512) changes the
+    numbers as another seed would, so the false-failure rate is a seed's: none in those measured. A
+    degenerate learner fails it: a tanh output (every frame saturated by 250 updates), any constant
+    action (SDs 0), a spinning arm (saturated)."""
+    thesis = final_actions("ddpg", 0, THESIS_UPDATES)
+    learner = final_actions("shared_encoder_ddpg", 0, LEARNER_UPDATES)
+    assert not responsive(thesis) and thesis["at_corner"], thesis
+    assert responsive(learner) and not learner["constant"], learner
 
 
 def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, one_thread):
