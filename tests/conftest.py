@@ -31,6 +31,8 @@ SLOWEST_FIRST = (
     "tests/test_notebooks.py::test_notebook_runs_at_smoke_profile_and_writes_its_figures[03_training_algorithms]",
     "tests/test_ray_backend.py::test_a_smoke_sweep_on_ray",
     "tests/test_notebooks.py::test_notebook_runs_at_smoke",
+    "tests/test_pixel_learner.py::test_the_pixel_learners_actions_answer_the_frame_where_the_thesis_actor_saturates",
+    "tests/test_pixel_learner.py::test_a_pixel_run_keeps_its_learning_curve_across_an_interruption",
 )
 """Minutes each, longest first: the two test processes (pyproject's ``-n 2 --dist load``) draw from
 one queue, each holding the test it runs and the next (the first two went to one process, the
