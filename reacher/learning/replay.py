@@ -4,6 +4,9 @@ memory of a parallel worker with replay (beyond the thesis), which keeps n-step 
 
 from __future__ import annotations
 
+import zlib
+
+import numpy as np
 import torch
 
 
@@ -103,13 +106,21 @@ class FrameReplayBuffer:
         return self.frames[index], rows[:, :a], rows[:, a], self.next_frames[index], rows[:, a + 1]
 
     def state_dict(self) -> dict:
-        return {"frames": self.frames[: self.size].cpu().clone(), "next_frames": self.next_frames[: self.size].cpu().clone(),
-                "rows": self.rows[: self.size].cpu().clone(), "size": self.size, "position": self.position}
+        """The filled rows; the frames zlib-compressed (mostly black: 100 000 of them take 16 MB, not
+        400, so a long run's checkpoint can travel to the next machine)."""
+        return {**{name: zlib.compress(getattr(self, name)[: self.size].cpu().numpy().tobytes(), 1)
+                   for name in ("frames", "next_frames")},
+                "frame_shape": tuple(self.frames.shape[1:]), "rows": self.rows[: self.size].cpu().clone(),
+                "size": self.size, "position": self.position}
 
     def load_state_dict(self, state: dict) -> None:
         self.size, self.position = state["size"], state["position"]
-        self.frames[: self.size] = state["frames"].to(self.device)
-        self.next_frames[: self.size] = state["next_frames"].to(self.device)
+        for name in ("frames", "next_frames"):
+            saved = state[name]
+            if isinstance(saved, bytes):  # compressed (checkpoints written before were plain tensors)
+                saved = torch.from_numpy(np.frombuffer(zlib.decompress(saved), dtype=np.uint8).copy()).reshape(
+                    self.size, *state["frame_shape"])
+            getattr(self, name)[: self.size] = saved.to(self.device)
         self.rows[: self.size] = state["rows"].to(self.device)
 
 
