@@ -20,7 +20,8 @@ from reacher.profiles import StateModelConfig
 
 CHECKPOINT_SECONDS = 120.0
 """Seconds between a training's checkpoints: what a killed run loses at most. A pixel run's replay
-memory of frames makes its checkpoint up to 0.8 GB; written every 30 s it cost seconds each time."""
+memory of frames makes its checkpoint tens of MB (0.8 GB before its frames were compressed); written
+every 30 s it cost seconds each time."""
 
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
 """Whose versions a record names."""
