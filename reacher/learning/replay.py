@@ -81,8 +81,9 @@ class FrameReplayBuffer:
                  device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> None:
         self.capacity, self.action_dim = capacity, action_dim
         self.device = torch.device(device)
-        self.frames = torch.zeros(capacity, *frame_shape, dtype=torch.uint8, device=self.device)
-        self.next_frames = torch.zeros_like(self.frames)
+        # empty, not zeros: only the rows filled are ever read, and zeroing 0.8 GB took seconds a run
+        self.frames = torch.empty(capacity, *frame_shape, dtype=torch.uint8, device=self.device)
+        self.next_frames = torch.empty_like(self.frames)
         self.rows = torch.zeros(capacity, action_dim + 2, device=self.device)
         self.generator = generator
         self.size = 0

@@ -231,7 +231,7 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "pixel_learner_steps": (2500, 500_000, 500_000),
     "pixel_ablation_runs": (1, 3, 3),
     "pixel_ablation_steps": (2200, 50_000, 100_000),
-    "curve_points": (2, 10, 10),
+    "curve_points": (1, 10, 10),
 }
 
 PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for field, values in _VALUES.items()})
