@@ -23,7 +23,7 @@ from reacher.experiments import (
 )
 from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 from reacher.learning.policies import RandomPolicy
-from reacher.learning.algorithms.diagnostics import policy_diagnostics
+from reacher.learning.algorithms.diagnostics import policy_diagnostics, probe_states
 from reacher.profiles import ADDED_HYPERPARAMETERS, Hyperparameters, get_profile
 from reacher.learning.training import evaluate_actor, train
 from reacher.reporting.success import score_summary
@@ -199,7 +199,8 @@ def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     # is deterministic), and the final ones are the final networks'
     diagnostics = record["diagnostics"]
     early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False, device="cpu")
-    assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps, **policy_diagnostics(early.actor, early.critic)}
+    assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps,
+                                    **policy_diagnostics(early.actor, early.critic, probe_states(SMOKE.probe_states))}
     assert diagnostics["final"]["step"] == SMOKE.physical_steps and 0 <= diagnostics["final"]["sign_agreement"] <= 1
 
 

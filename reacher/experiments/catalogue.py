@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
+from reacher.learning.algorithms.diagnostics import PROBE_STATES
 from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
 from reacher.profiles import PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
 
@@ -73,6 +74,8 @@ class Experiment:
             test_episodes = profile.endtoend_test_episodes if pixels else profile.test_episodes
             protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
                         "diagnostic_steps": profile.diagnostic_steps}
+            if profile.probe_states != PROBE_STATES:  # named only where it differs: the keys of the first records stay
+                protocol["probe_states"] = profile.probe_states
             if self.budget in PIXEL_BUDGETS:  # a learning curve: tests and diagnostics along the way
                 protocol.update(curve_points=profile.curve_points, curve_episodes=profile.test_episodes)
             overrides = dict(self.hyperparameters)

@@ -201,7 +201,7 @@ def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[
     ``curve_episodes`` episodes of its test. Each stage goes on from the last one's checkpoint; the
     early stage keeps a checkpoint of its own until the run is written, so that a resumed run
     diagnoses the same early networks."""
-    from reacher.learning.algorithms.diagnostics import policy_diagnostics, probe_states
+    from reacher.learning.algorithms.diagnostics import PROBE_STATES, policy_diagnostics, probe_states
     from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
     from reacher.learning.evaluation import evaluate_policy
     from reacher.learning.training import ActorPolicy, train
@@ -210,7 +210,7 @@ def _train_and_diagnose(spec: RunSpec, env_kwargs: dict | None = None) -> tuple[
     kwargs = {"seed": spec.seed, "device": config["device"], "progress": False, "env_kwargs": env_kwargs,
               "checkpoint_every": CHECKPOINT_SECONDS, **config["hyperparameters"]}
     checkpoint, early_checkpoint = spec.checkpoints()
-    states = probe_states()
+    states = probe_states(config.get("probe_states", PROBE_STATES))
     observations = probe_observations(config["env_id"], env_kwargs, states)
     if observations is None:
         return train(config["method"], config["env_id"], steps=config["steps"], checkpoint=checkpoint, **kwargs), {}

@@ -105,6 +105,10 @@ class Profile:
     diagnostic_steps: int
     """Step at which every DDPG run's actor and critic are diagnosed early in training (corner
     saturation, the critic's ∂Q/∂a against the reward's), besides at its end."""
+    probe_states: int
+    """Probe states those diagnostics use, drawn like episode starts (rendered or encoded where the
+    run observes frames): 2 000 at ``quick`` and ``full``; 200 at ``smoke``, where the 2 000 frames'
+    passes through actor and critic took 11 of a 48-s smoke pixel run's seconds."""
     schedule_comparison: bool
     """Whether notebook 04 runs the parallel variants' rows in both schedules, the process schedule
     named for its side (not at ``full``: 15 runs of 1.6 M steps in worker processes each; the quick
@@ -207,6 +211,7 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "dart_test_episodes": (10, 500, 500),
     "walltime_steps": (1200, 30_000, 200_000),
     "diagnostic_steps": (500, 2000, 2000),
+    "probe_states": (200, 2000, 2000),
     "schedule_comparison": (True, True, False),
     "sb3_steps": (300, 200_000, 1_600_000),
     "mujoco_runs": (1, 3, 5),

@@ -37,7 +37,11 @@ whatever it sees. A learnt reaching policy spreads its actions over most of [-1,
 baseline at 1.6 M steps: 0.6–0.9)."""
 
 
-def probe_states(count: int = 2000, seed: int = 123) -> torch.Tensor:
+PROBE_STATES: int = 2000
+"""Probe states a run is diagnosed on unless its protocol names another count (smoke's runs do)."""
+
+
+def probe_states(count: int = PROBE_STATES, seed: int = 123) -> torch.Tensor:
     """``count`` planar states drawn like episode starts (angles uniform, target in the disk)."""
     angles, target = sample_starts([np.random.default_rng([seed, i]) for i in range(count)])
     return torch.as_tensor(state_observation(angles, target))
