@@ -411,6 +411,21 @@ def test_unknown_parameter_or_profile_is_a_clear_error():
         run_notebook("99")
 
 
+def test_papermill_with_a_parameter_the_notebook_does_not_take_stops_at_the_first_cell(tmp_path, monkeypatch):
+    """``papermill … -p nosuch 3`` only warns and would run the notebook without it: the notebook's
+    first cell names the parameter, and nothing after it runs."""
+    import papermill
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    with pytest.raises(papermill.PapermillExecutionError, match=r"unknown notebook parameter 'nosuch'; this notebook "
+                                                                r"takes \['overrides', 'profile'\]"):
+        papermill.execute_notebook(str(paths.NOTEBOOKS / "07_raw_scores.ipynb"), str(tmp_path / "out.ipynb"),
+                                   parameters={"profile": "smoke", "nosuch": 3}, kernel_name="python3",
+                                   cwd=str(paths.NOTEBOOKS), progress_bar=False,
+                                   kernel_manager_class="reacher.reporting.notebooks.LocalKernelManager")
+    assert not (tmp_path / "results").exists()
+
+
 def test_notebook_parameters_take_overrides_as_json_and_name_a_wrong_one():
     from reacher.reporting.notebooks import notebook_profile
 

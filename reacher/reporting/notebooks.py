@@ -10,6 +10,7 @@ misspelt one is an error instead of papermill's warning. Executed copies (with o
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import sys
 import uuid
@@ -28,6 +29,8 @@ PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
     "processes": ("None (one per core) or a positive int",
                   lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0)),
     "rerun": ("True or False", lambda v: isinstance(v, bool)),
+    "learner_core_hours": ("a non-negative number",
+                           lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0),
 }
 """The notebook parameters besides ``profile`` and ``overrides``: the form each must have."""
 
@@ -46,11 +49,31 @@ class LocalKernelManager(AsyncKernelManager):
         super().__init__(**kwargs)
 
 
+def injected_parameters() -> set[str]:
+    """The names that papermill's injected cell assigned in this kernel (its source starts with
+    ``# Parameters``), read from IPython's input history; none outside IPython or without papermill."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return set()
+    shell = get_ipython()
+    sources = shell.user_ns.get("In", []) if shell is not None else []
+    return {target.id for source in sources if isinstance(source, str) and source.startswith("# Parameters")
+            for node in ast.parse(source).body if isinstance(node, ast.Assign)
+            for target in node.targets if isinstance(target, ast.Name)}
+
+
 def notebook_profile(profile: Any, overrides: Any = None, **parameters: Any) -> Profile:
     """The profile a notebook's ``parameters`` cell asks for, each parameter checked first: ``profile``
     a profile's name; ``overrides`` a mapping of profile numbers or the same as a JSON string (what
     ``papermill -p overrides '{"reference_episodes": 100}'`` passes); the others as
-    :data:`PARAMETER_FORMS` says. A wrong one is a ``ValueError`` naming it and the form expected."""
+    :data:`PARAMETER_FORMS` says. A wrong one is a ``ValueError`` naming it and the form expected,
+    and so is a name that papermill injected (``-p nosuch 3``) which the notebook does not take:
+    papermill itself only warns and runs the notebook without it."""
+    declared = {"profile", "overrides", *parameters}
+    unknown = sorted(injected_parameters() - declared)
+    if unknown:
+        raise ValueError(f"unknown notebook parameter {unknown[0]!r}; this notebook takes {sorted(declared)}")
     if not isinstance(profile, str) or profile not in PROFILES:
         raise ValueError(f"notebook parameter profile={profile!r}; expected one of {sorted(PROFILES)}")
     if isinstance(overrides, str):
