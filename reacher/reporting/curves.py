@@ -11,6 +11,10 @@ from matplotlib.figure import Figure
 
 from reacher.learning.evaluation import CORNERS, direct_reach
 
+REACH_DIRECT: float = 70.0
+"""A run *reaches* at a curve point where its direct reach is at least this (in %) ..."""
+REACH_STEPS: float = 200.0
+"""... and its mean steps at most this: the best constant action takes about twice as many."""
 CURVE_COLUMNS = ["experiment", "label", "run", "step", "success", "mean steps", "direct reach", "saturated share",
                  "action spread", "constant", "sign agreement", "training wall time"]
 
@@ -41,7 +45,7 @@ def curve_table(records: dict[str, list[dict]], best: tuple[float, float] | None
     return pd.DataFrame(rows, columns=CURVE_COLUMNS)
 
 
-def first_reach(curves: pd.DataFrame, direct: float = 70.0, steps: float = 200.0) -> pd.DataFrame:
+def first_reach(curves: pd.DataFrame, direct: float = REACH_DIRECT, steps: float = REACH_STEPS) -> pd.DataFrame:
     """For each run of ``curves``: the first tested step at which its direct reach is at least
     ``direct`` % and its mean steps at most ``steps`` (NaN where it never is), with the training's
     wall time there, and its best direct reach."""
@@ -72,7 +76,7 @@ def reach_curves(curves: pd.DataFrame, profile: str, references: dict[str, float
         steps_ax.axhline(level, color="grey", ls="--", lw=1)
         steps_ax.annotate(name, (0.01, level), xycoords=("axes fraction", "data"), fontsize=7, color="grey",
                           va="bottom")
-    reach_ax.axhline(70, color="grey", ls=":", lw=1)
+    reach_ax.axhline(REACH_DIRECT, color="grey", ls=":", lw=1)
     reach_ax.set(xlabel="environment steps", ylabel="direct reach (%)", ylim=(-2, 102),
                  title=f"direct reach on the test episodes ({profile})")
     steps_ax.set(xlabel="environment steps", ylabel="mean steps per test episode", ylim=(0, 1050),
@@ -110,7 +114,8 @@ def _legend_below(figure: Figure, ax: plt.Axes) -> None:
     figure.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
 
 
-def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 70.0, steps: float = 200.0) -> str:
+def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = REACH_DIRECT,
+                    steps: float = REACH_STEPS) -> str:
     """For each experiment row of ``table`` (a :func:`reacher.reporting.success.reach_verdicts`
     table; references left out): how many of its runs reach by :func:`first_reach`'s measure, from
     which step, or its best direct reach where none does; its final mean steps, its runs acting as
@@ -159,5 +164,5 @@ def saturation_sentence(thesis_records: dict[str, list[dict]], curves: pd.DataFr
     return ("Final actors (means over runs): " + "; ".join(parts) + ".") if parts else "No diagnosed runs yet."
 
 
-__all__ = ["CURVE_COLUMNS", "curve_table", "first_reach", "reach_curves", "reach_sentences", "saturation_curves",
+__all__ = ["CURVE_COLUMNS", "REACH_DIRECT", "REACH_STEPS", "curve_table", "first_reach", "reach_curves", "reach_sentences", "saturation_curves",
            "saturation_sentence"]
