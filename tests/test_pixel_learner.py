@@ -61,6 +61,25 @@ def test_the_pixel_learner_resumes_exactly_and_its_networks_move(tmp_path, one_t
     assert moved > 1e-4  # 100 updates (100 steps at update_every 2, less the warm-up) moved encoder and critics
 
 
+def test_the_pixel_learners_tested_policy_acts_as_it_did_in_training(one_thread):
+    """The actor a record is tested with (``actor_cpu``) gives the actions the learner took without
+    noise: its linear head's clipped, not squashed by a tanh (a tanh would give 0.76 for 1.0)."""
+    from reacher.learning.algorithms import SharedEncoderDDPG
+    from reacher.profiles import get_hyperparameters
+    hp = get_hyperparameters(**{**PIXEL_LEARNER, "max_episode_steps": 100, "warmup_steps": 50, "batch_size": 8,
+                                "replay_size": 1000, "update_every": 1})
+    agent = SharedEncoderDDPG(PIXELS, hp, seed=3)
+    agent.learn(400, progress=False)
+    frames = probe_frames(probe_states(64, seed=7))
+    learner = torch.stack([torch.as_tensor(agent.act(frame.numpy(), explore=False), dtype=torch.float32)
+                           for frame in frames])
+    with torch.no_grad():
+        tested = agent.actor_cpu()(frames)
+        preactivation = agent.actor_cpu().preactivation(frames)
+    torch.testing.assert_close(tested, learner, rtol=0, atol=1e-6)
+    assert float(preactivation.abs().max()) > 0.3, "the actions are too small to tell a clip from a tanh"
+
+
 def final_actions(method: str, seed: int, updates: int) -> dict:
     """Saturation and action spread over 256 probe frames of ``method``'s actor after 500 warm-up
     steps and ``updates`` updates (one a step) on pixels: the thesis' DDPG with its own values, the

@@ -210,7 +210,9 @@ class EncodedActor(nn.Module):
         return self.head.preactivation(self.encoder(frames))
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.preactivation(frames))
+        # the action the learner trained and acted with: a linear head's is clipped, not squashed
+        action = self.preactivation(frames)
+        return torch.tanh(action) if self.head.output_kind == "tanh" else action.clamp(-1.0, 1.0)
 
 
 class EncodedCritic(nn.Module):
