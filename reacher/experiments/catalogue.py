@@ -10,7 +10,9 @@ from typing import Any
 from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
 from reacher.learning.algorithms.diagnostics import PROBE_STATES
 from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
-from reacher.profiles import PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters, key_hyperparameters
+from reacher.profiles import (
+    PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters, key_hyperparameters,
+)
 
 
 PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
@@ -32,7 +34,9 @@ BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
            "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers"),
            "pixel_learner": ("pixel_learner_runs", "pixel_learner_steps", "training_workers"),
-           "pixel_ablation": ("pixel_ablation_runs", "pixel_ablation_steps", "training_workers")}
+           "pixel_ablation": ("pixel_ablation_runs", "pixel_ablation_steps", "training_workers"),
+           "vector_learner": ("vector_learner_runs", "vector_learner_steps", "training_workers"),
+           "pixel_vector": ("vector_learner_runs", "pixel_vector_steps", "training_workers")}
 """The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for."""
 PIXEL_BUDGETS = ("pixel_learner", "pixel_ablation")
 """The budgets of the pixel learner beyond the thesis, whose runs keep a learning curve."""
@@ -158,6 +162,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                thesis_section=BEYOND, hyperparameters=(("schedule", "lockstep"), ("actor_output", "inverting"))),
     Experiment("beyond_sb3_td3", "TD3 (Stable-Baselines3)", "sb3_td3", thesis_section=BEYOND, budget="sb3"),
     Experiment("beyond_sb3_sac", "SAC (Stable-Baselines3)", "sb3_sac", thesis_section=BEYOND, budget="sb3"),
+    Experiment("beyond_vectorised_ddpg", "vectorised DDPG (32 arms, one learner)", "vectorised_ddpg",
+               thesis_section=BEYOND, hyperparameters=tuple(VECTOR_LEARNER.items()), budget="vector_learner"),
 ]}
 
 STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {
@@ -220,6 +226,9 @@ PIXEL_BEYOND = "6.3, beyond the thesis"
 EXPERIMENTS["endtoend_shared_encoder_ddpg"] = Experiment(
     "endtoend_shared_encoder_ddpg", "end-to-end shared-encoder DDPG", "shared_encoder_ddpg", PIXELS, PIXEL_BEYOND,
     hyperparameters=tuple(PIXEL_LEARNER.items()), budget="pixel_learner")
+EXPERIMENTS["endtoend_vectorised_ddpg"] = Experiment(
+    "endtoend_vectorised_ddpg", "end-to-end vectorised DDPG (32 arms, keypoint encoder)", "vectorised_ddpg", PIXELS,
+    PIXEL_BEYOND, hyperparameters=tuple(VECTOR_PIXEL_LEARNER.items()), budget="pixel_vector")
 PIXEL_ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
     "full": ("all of it", {}),
     "separate": ("separate fronts (the actor's trained through ∂Q/∂a, as the thesis')", {"encoder": "separate"}),

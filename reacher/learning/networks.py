@@ -66,9 +66,35 @@ class ConvFront(nn.Module):
         return features[0] if single else features
 
 
+class KeypointFront(ConvFront):
+    """:class:`ConvFront` whose feature maps end in a spatial soft-argmax (Levine et al. 2016,
+    "End-to-end training of deep visuomotor policies"): each channel's softmax over its map, and
+    the expected (x, y) under it in [-1, 1], so features (N, 2 × channels) are image coordinates,
+    what a reaching task needs (where the gripper is, where the target is), and not the map's
+    pixels. A learnt temperature sharpens the softmax."""
+
+    def __init__(self, frame_shape: Sequence[int], layers: Sequence[tuple[int, int, int]], centred: bool = False) -> None:
+        super().__init__(frame_shape, layers, centred)
+        self.net = self.net[:-1]  # the maps, not flattened
+        side, channels = self.features // layers[-1][0], layers[-1][0]
+        side = math.isqrt(side)
+        ys, xs = torch.meshgrid(torch.linspace(-1, 1, side), torch.linspace(-1, 1, side), indexing="ij")
+        self.register_buffer("grid", torch.stack([xs.flatten(), ys.flatten()], dim=1))
+        self.log_temperature = nn.Parameter(torch.zeros(()))
+        self.features = 2 * channels
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        single = frames.dim() == 3
+        maps = super().forward(frames.unsqueeze(0) if single else frames)
+        attention = torch.softmax(maps.flatten(2) / self.log_temperature.exp(), dim=-1)  # (N, C, H·W)
+        points = (attention @ self.grid).flatten(1)
+        return points[0] if single else points
+
+
 def conv_front(frame_shape: Sequence[int], hp: Hyperparameters) -> ConvFront:
-    """The conv front ``hp`` describes."""
-    return ConvFront(frame_shape, hp.conv_layers, hp.centred_input)
+    """The conv front ``hp`` describes (``hp.conv_output``: flattened maps, or keypoints)."""
+    front = KeypointFront if hp.conv_output == "keypoints" else ConvFront
+    return front(frame_shape, hp.conv_layers, hp.centred_input)
 
 
 class Trunk(nn.Module):

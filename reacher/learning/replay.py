@@ -147,3 +147,84 @@ class NStepReturns:
             s, a, _ = self.pending.pop(0)
             rows.append((s, a, discounted, next_state, continuation))
         return rows
+
+
+class VectorReplayBuffer:
+    """The vectorised learner's memory: ``num_envs`` arms' transitions in time-major rings
+    (T, num_envs, ...), the n-step return of a drawn row summed when it is drawn (FastTD3, Parallel
+    Q-Learning): G = Σ_{k<m} γ^k r_{t+k} over the m ≤ n steps before its episode ends, bootstrapped
+    from the state after them with c = γ^m (0 where the episode terminated). Observations keep
+    their dtype (uint8 frames: a quarter of float32's memory)."""
+
+    def __init__(self, capacity: int, num_envs: int, observation_shape: tuple[int, ...], observation_dtype: torch.dtype,
+                 action_dim: int, n_step: int, gamma: float, device: torch.device | str = "cpu",
+                 generator: torch.Generator | None = None) -> None:
+        if capacity // num_envs <= n_step:
+            raise ValueError(f"replay_size={capacity} holds {capacity // num_envs} steps of {num_envs} arms; "
+                             f"expected more than n_step={n_step}")
+        self.steps, self.num_envs, self.n, self.gamma = capacity // num_envs, num_envs, n_step, gamma
+        self.device, self.generator = torch.device(device), generator
+        shape = (self.steps, num_envs)
+        self.observations = torch.empty(*shape, *observation_shape, dtype=observation_dtype, device=self.device)
+        self.next_observations = torch.empty_like(self.observations)
+        self.actions = torch.zeros(*shape, action_dim, device=self.device)
+        self.rewards = torch.zeros(shape, device=self.device)
+        self.terminated = torch.zeros(shape, device=self.device)
+        self.ended = torch.zeros(shape, device=self.device)  # terminated or truncated
+        self.size = 0
+        self.position = 0
+
+    def add(self, observations, actions, rewards, next_observations, terminated, truncated) -> None:
+        """One vector step: each arm's s, a, r, the s' before any reset, and its flags."""
+        t = self.position
+        self.observations[t] = torch.as_tensor(observations, device=self.device)
+        self.next_observations[t] = torch.as_tensor(next_observations, device=self.device)
+        self.actions[t] = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
+        self.rewards[t] = torch.as_tensor(rewards, dtype=torch.float32, device=self.device)
+        terminated = torch.as_tensor(terminated, device=self.device)
+        self.terminated[t] = terminated.float()
+        self.ended[t] = (terminated | torch.as_tensor(truncated, device=self.device)).float()
+        self.position = (t + 1) % self.steps
+        self.size = min(self.size + 1, self.steps)
+
+    def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
+        """(s, a, G, s_b, c) of ``batch_size`` rows drawn uniformly from those with n steps after them."""
+        if self.size <= self.n:
+            raise ValueError(f"the memory holds {self.size} steps; sampling needs more than n_step={self.n}")
+        oldest = self.position if self.size == self.steps else 0
+        t = (oldest + torch.randint(0, self.size - self.n + 1, (batch_size,), generator=self.generator,
+                                    device=self.device)) % self.steps
+        arm = torch.randint(0, self.num_envs, (batch_size,), generator=self.generator, device=self.device)
+        returns = torch.zeros(batch_size, device=self.device)
+        bootstrap = torch.zeros(batch_size, dtype=torch.long, device=self.device)
+        continuation = torch.zeros(batch_size, device=self.device)
+        open_, discount = torch.ones(batch_size, dtype=torch.bool, device=self.device), 1.0
+        for k in range(self.n):
+            tk = (t + k) % self.steps
+            returns += open_ * discount * self.rewards[tk, arm]
+            discount *= self.gamma
+            closes = open_ & ((self.ended[tk, arm] > 0) | (k == self.n - 1))
+            bootstrap = torch.where(closes, tk, bootstrap)
+            continuation = torch.where(closes, discount * (1.0 - self.terminated[tk, arm]), continuation)
+            open_ = open_ & ~closes
+        return (self.observations[t, arm], self.actions[t, arm], returns, self.next_observations[bootstrap, arm],
+                continuation)
+
+    NAMES = ("observations", "next_observations", "actions", "rewards", "terminated", "ended")
+
+    def state_dict(self) -> dict:
+        """The filled steps (uint8 frames zlib-compressed, as :class:`FrameReplayBuffer`'s)."""
+        state: dict = {"size": self.size, "position": self.position}
+        for name in self.NAMES:
+            values = getattr(self, name)[: self.size].cpu()
+            state[name] = zlib.compress(values.numpy().tobytes(), 1) if values.dtype == torch.uint8 else values.clone()
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        self.size, self.position = state["size"], state["position"]
+        for name in self.NAMES:
+            target, saved = getattr(self, name), state[name]
+            if isinstance(saved, bytes):
+                saved = torch.from_numpy(np.frombuffer(zlib.decompress(saved), dtype=np.uint8).copy()).reshape(
+                    self.size, *target.shape[1:])
+            target[: self.size] = saved.to(self.device)

@@ -9,11 +9,12 @@ Pickled state models name ``reacher.profiles.StateModelConfig``: it stays import
 
 from reacher.profiles.hyperparameters import (
     ADDED_HYPERPARAMETERS, CHOICES, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
-    PIXEL_LEARNER, PIXEL_LEARNER_SOURCES, StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
+    PIXEL_LEARNER, PIXEL_LEARNER_SOURCES, VECTOR_LEARNER, VECTOR_LEARNER_SOURCES, VECTOR_PIXEL_LEARNER,
+    StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
 )
 from reacher.profiles.profile import PROFILES, SCALES, Profile, get_profile, parse_settings
 
-__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES", "PROFILES",
+__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
            "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "checked_replace",
            "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings"]

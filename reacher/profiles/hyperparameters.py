@@ -125,6 +125,13 @@ class Hyperparameters:
     clipped 𝒩(0, 0.2²) noise (Fujimoto et al. 2018, TD3; DrQ-v2 does both)."""
     augmentation_pad: int = 0
     """Random shifts of the minibatch's frames by up to this many pixels (DrQ; 0: none)."""
+    conv_output: str = "flatten"
+    """What the conv front gives: its maps flattened (``"flatten"``), or ``"keypoints"``: the expected
+    image coordinates of each channel's spatial softmax (Levine et al. 2016), positions instead of pixels."""
+    num_envs: int = 1
+    """Arms stepped at once in one vector environment, feeding one replay memory (the vectorised learner)."""
+    updates_per_step: int = 1
+    """Updates of the vectorised learner per step of its vector environment (num_envs transitions)."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -169,6 +176,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "schedule": ("processes", "lockstep"),
     "encoder": ("separate", "shared"),
     "exploration": ("ou", "gaussian"),
+    "conv_output": ("flatten", "keypoints"),
 }
 """The allowed values of the hyperparameters that are a choice between named settings."""
 
@@ -209,12 +217,16 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "exploration_decay_steps": "ours (DrQ-v2 decays over 500 000 frames; our budgets are shorter)",
     "twin_critics": "beyond the thesis (TD3, Fujimoto et al. 2018; DrQ-v2)",
     "augmentation_pad": "beyond the thesis (DrQ's random shift, 4 pixels)",
+    "conv_output": "beyond the thesis (Levine et al. 2016's spatial soft-argmax); flatten: the thesis' 6.3",
+    "num_envs": "beyond the thesis (FastTD3, Parallel Q-Learning: many environments, one learner)",
+    "updates_per_step": "beyond the thesis (FastTD3's updates per vector step)",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
 ADDED_HYPERPARAMETERS: tuple[str, ...] = (
     "schedule", "worker_replay", "encoder", "conv_layers", "centred_input", "trunk_features", "n_step",
-    "exploration", "gaussian_sigma", "exploration_decay_steps", "twin_critics", "augmentation_pad")
+    "exploration", "gaussian_sigma", "exploration_decay_steps", "twin_critics", "augmentation_pad",
+    "conv_output", "num_envs", "updates_per_step")
 """Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
 hashes every hyperparameter; these leave the hash while they hold their default, so that adding
 a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
@@ -276,6 +288,48 @@ PIXEL_LEARNER_SOURCES: dict[str, str] = {
     "actor_output": "Hausknecht & Stone 2016 (DrQ-v2: tanh); measured (probes of the first updates); ablated: tanh",
 }
 """Where each of :data:`PIXEL_LEARNER`'s values comes from."""
+
+
+VECTOR_LEARNER: dict[str, Any] = {
+    # many arms feeding one replay memory, several updates per vector step (FastTD3's shape, sized here)
+    "num_envs": 32, "updates_per_step": 2, "batch_size": 256, "replay_size": 200_000,
+    # the critic's learning signal: n-step returns, twin critics with a delayed actor (TD3)
+    "n_step": 3, "twin_critics": True, "gamma": 0.99, "critic_l2": 0.0,
+    "actor_learning_rate": 3e-4, "critic_learning_rate": 3e-4, "tau": 0.01,
+    # small networks: the state is 4 numbers; 128 wide costs a quarter of 256 per update
+    "actor_hidden": (128, 128), "critic_hidden": (128, 128),
+    # uniformly random warm-up, then arm i explores with its own fixed σ, spaced over this range
+    "random_warmup": True, "warmup_steps": 5000, "exploration": "gaussian", "exploration_scales": (0.05, 0.5),
+}
+"""The vectorised learner's values on physical states (``VectorisedDDPG``); sources in
+:data:`VECTOR_LEARNER_SOURCES`."""
+
+VECTOR_PIXEL_LEARNER: dict[str, Any] = {
+    **VECTOR_LEARNER,
+    # from frames: one encoder shared and trained by the critic (the pixel learner's), ending in keypoints
+    "encoder": "shared", "centred_input": True, "trunk_features": 50,
+    "conv_layers": ((16, 4, 4), (32, 3, 1)), "conv_output": "keypoints",
+}
+"""The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
+
+VECTOR_LEARNER_SOURCES: dict[str, str] = {
+    "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
+    "updates_per_step": "measured on this CPU; FastTD3 2–8",
+    "batch_size": "measured on this CPU (FastTD3: 32 768 on a GPU)",
+    "replay_size": "ours (200 000 transitions: every step of a 10-minute run)",
+    "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)", "gamma": "DrQ-v2 and FastTD3 (0.99)",
+    "critic_l2": "TD3 (none)", "actor_learning_rate": "TD3 and DrQ (3e-4)", "critic_learning_rate": "TD3 and DrQ (3e-4)",
+    "tau": "DrQ-v2 (0.01)", "actor_hidden": "measured on this CPU (128 against 256 wide)",
+    "critic_hidden": "measured on this CPU (128 against 256 wide)", "random_warmup": "SB3's learning_starts",
+    "warmup_steps": "ours (5 000 steps: 156 vector steps of 32 arms)",
+    "exploration": "FastTD3 (Gaussian noise, a fixed σ per environment)",
+    "exploration_scales": "FastTD3 (σ from 0.001 to 0.4 across environments); ours 0.05–0.5",
+    "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
+    "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "DrQ-v2 (50)",
+    "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1 for 16×16 maps",
+    "conv_output": "Levine et al. 2016 (spatial soft-argmax: positions for a reaching task)",
+}
+"""Where each of :data:`VECTOR_LEARNER`'s and :data:`VECTOR_PIXEL_LEARNER`'s values comes from."""
 
 
 MAY_BE_ZERO: frozenset[str] = frozenset({"critic_l2"})

@@ -168,6 +168,12 @@ class Profile:
     """Runs of each cell of its ablation."""
     pixel_ablation_steps: int
     """Environment steps of each ablation run (short: where the cells part, not where they end)."""
+    vector_learner_runs: int
+    """Runs (seeds) of the vectorised learner, beyond the thesis (notebooks 03 and 06)."""
+    vector_learner_steps: int
+    """Environment steps of each on physical states (all arms together)."""
+    pixel_vector_steps: int
+    """Environment steps of each from pixels: the pixel learner's 500 000."""
     curve_points: int
     """Tests (of ``test_episodes`` episodes) and diagnostics along each of those runs, evenly spaced,
     the last at its end: the learning curve of its direct reach."""
@@ -236,6 +242,10 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "pixel_learner_steps": (2500, 500_000, 500_000),
     "pixel_ablation_runs": (1, 3, 3),
     "pixel_ablation_steps": (2200, 50_000, 100_000),
+    # smoke: a few vector steps of updates after the 5 000 random warm-up steps, enough to check that they run
+    "vector_learner_runs": (1, 3, 3),
+    "vector_learner_steps": (6000, 600_000, 600_000),
+    "pixel_vector_steps": (6000, 500_000, 500_000),
     "curve_points": (1, 10, 10),
 }
 

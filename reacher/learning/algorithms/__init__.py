@@ -6,10 +6,12 @@ from reacher.learning.algorithms.ddpg import DDPG
 from reacher.learning.algorithms.distributed_ddpg import DistributedDDPG
 from reacher.learning.algorithms.drq_ddpg import DrQDDPG
 from reacher.learning.algorithms.shared_encoder_ddpg import SharedEncoderDDPG
+from reacher.learning.algorithms.vectorised_ddpg import VectorisedDDPG
 
 ALGORITHMS = {"ddpg": DDPG, "distributed_ddpg": DistributedDDPG, "async_ddpg": AsyncDDPG, "drq_ddpg": DrQDDPG,
-              "shared_encoder_ddpg": SharedEncoderDDPG}
+              "shared_encoder_ddpg": SharedEncoderDDPG,
+              "vectorised_ddpg": VectorisedDDPG}
 THESIS_ALGORITHMS = tuple(name for name, algorithm in ALGORITHMS.items() if algorithm.in_thesis)
 PARALLEL_ALGORITHMS = tuple(name for name, algorithm in ALGORITHMS.items() if algorithm.parallel)
 
-__all__ = ["ALGORITHMS", "PARALLEL_ALGORITHMS", "THESIS_ALGORITHMS", "AsyncDDPG", "DDPG", "DistributedDDPG", "DrQDDPG", "SharedEncoderDDPG"]
+__all__ = ["ALGORITHMS", "PARALLEL_ALGORITHMS", "THESIS_ALGORITHMS", "AsyncDDPG", "DDPG", "DistributedDDPG", "DrQDDPG", "SharedEncoderDDPG", "VectorisedDDPG"]
