@@ -166,3 +166,26 @@ def test_the_statistics_of_the_field_on_scores_worked_by_hand(monkeypatch):
     exact = tables.permutation_p_value(a, b)
     monkeypatch.setattr(tables, "EXACT_SPLITS", 100)  # C(10, 5) = 252 splits: drawn instead of enumerated
     assert tables.permutation_p_value(a, b) == pytest.approx(exact, abs=0.02)
+
+
+def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_says_who_did_not():
+    """Medians and ranges over the seeds that reached; a learner none of whose seeds reached has no
+    median and gives its best check; the ratio is the baseline's median over the row's."""
+    from reacher.reporting.time_to_reach import time_to_reach_figure, time_to_reach_table
+
+    def row(learner, seed, seconds, steps, best=None):
+        best = best or {"steps": steps, "success_rate": 0.95, "mean_steps": 120.0, "direct_reach": 0.8}
+        return {"learner": learner, "seed": seed, "reached": seconds is not None, "seconds": seconds, "steps": steps,
+                "cap_seconds": 600.0, "best": best}
+    benchmark = {"machine": {"platform": "Linux-6.1-x86_64"}, "rows": [
+        row("ddpg", 0, 400.0, 300_000), row("ddpg", 1, 200.0, 100_000), row("ddpg", 2, 300.0, 200_000),
+        row("vectorised_ddpg", 0, 20.0, 600_000), row("vectorised_ddpg", 1, 40.0, 900_000),
+        row("sb3_td3", 0, None, None, {"steps": 50_000, "success_rate": 0.46, "mean_steps": 570.0, "direct_reach": 0.3})]}
+    table = time_to_reach_table(benchmark).set_index("learner")
+    baseline, vectorised, td3 = (table.loc[name] for name in
+                                 ("DDPG baseline", "vectorised DDPG (32 arms, one learner)", "TD3 (Stable-Baselines3)"))
+    assert baseline["reached"] == "3 of 3" and baseline["median seconds"] == 300.0 and baseline["seconds (range)"] == "200–400"
+    assert vectorised["median seconds"] == 30.0 and vectorised["× faster than DDPG baseline"] == 10.0
+    assert td3["reached"] == "0 of 1" and td3["median seconds"] is None or np.isnan(td3["median seconds"])
+    assert "0.46, 570, 0.30 at 50 000" in td3["best of the others (success, mean steps, direct reach)"]
+    assert len(time_to_reach_figure(benchmark).axes[0].get_yticklabels()) == 3

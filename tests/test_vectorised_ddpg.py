@@ -105,3 +105,16 @@ def test_the_vectorised_learner_trains_on_cuda():
     assert agent.memory.observations.device.type == "cuda" and agent.updates > 0
     actions = agent.actor_cpu()(torch.zeros(4, 64, 64, 1, dtype=torch.uint8))
     assert actions.shape == (4, 2) and torch.isfinite(actions).all()
+
+
+def test_angle_features_have_no_jump_where_an_angle_wraps():
+    """Two states a hundredth of a radian apart across θ1 = ±π are +1 and −1 apart in the raw state,
+    and a hundredth apart in (cos, sin); the target passes through unchanged."""
+    from reacher.learning.networks import AngleFeatures
+
+    eps = 0.005 / np.pi
+    states = torch.tensor([[1.0 - eps, 0.3, 0.2, -0.4], [-1.0 + eps, 0.3, 0.2, -0.4]])
+    features = AngleFeatures()(states)
+    assert float((states[0] - states[1]).abs().max()) > 1.9
+    assert float((features[0] - features[1]).norm()) == pytest.approx(0.01, abs=1e-4)
+    torch.testing.assert_close(features[:, 4:], states[:, 2:])

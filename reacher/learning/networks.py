@@ -97,6 +97,19 @@ def conv_front(frame_shape: Sequence[int], hp: Hyperparameters) -> ConvFront:
     return front(frame_shape, hp.conv_layers, hp.centred_input)
 
 
+class AngleFeatures(nn.Module):
+    """The planar reacher's state (θ1/π, θ2/π, target x, target y) → (cos θ1, sin θ1, cos θ2, sin θ2,
+    x, y): the same information without the jump from +1 to −1 where an angle wraps at ±π, across
+    which a policy of the raw state can chatter forever."""
+
+    features = 6
+
+    def forward(self, states: torch.Tensor) -> torch.Tensor:
+        angles = states[..., :2] * math.pi
+        return torch.cat([torch.cos(angles[..., :1]), torch.sin(angles[..., :1]), torch.cos(angles[..., 1:]),
+                          torch.sin(angles[..., 1:]), states[..., 2:]], dim=-1)
+
+
 class Trunk(nn.Module):
     """Features → Linear → ``size`` + LayerNorm + tanh (DrQ-v2's trunk); ``size=0``: the identity."""
 

@@ -132,6 +132,9 @@ class Hyperparameters:
     """Arms stepped at once in one vector environment, feeding one replay memory (the vectorised learner)."""
     updates_per_step: int = 1
     """Updates of the vectorised learner per step of its vector environment (num_envs transitions)."""
+    angle_input: str = "raw"
+    """How the vectorised learner's networks read the planar state's two angles: ``"raw"``, as θ/π
+    (the thesis' observation, which jumps from +1 to −1 where an angle wraps), or ``"cos_sin"``."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -177,6 +180,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "encoder": ("separate", "shared"),
     "exploration": ("ou", "gaussian"),
     "conv_output": ("flatten", "keypoints"),
+    "angle_input": ("raw", "cos_sin"),
 }
 """The allowed values of the hyperparameters that are a choice between named settings."""
 
@@ -220,13 +224,14 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "conv_output": "beyond the thesis (Levine et al. 2016's spatial soft-argmax); flatten: the thesis' 6.3",
     "num_envs": "beyond the thesis (FastTD3, Parallel Q-Learning: many environments, one learner)",
     "updates_per_step": "beyond the thesis (FastTD3's updates per vector step)",
+    "angle_input": "beyond the thesis (cos and sin of each angle: no jump where it wraps); raw: the thesis' state",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
 ADDED_HYPERPARAMETERS: tuple[str, ...] = (
     "schedule", "worker_replay", "encoder", "conv_layers", "centred_input", "trunk_features", "n_step",
     "exploration", "gaussian_sigma", "exploration_decay_steps", "twin_critics", "augmentation_pad",
-    "conv_output", "num_envs", "updates_per_step")
+    "conv_output", "num_envs", "updates_per_step", "angle_input")
 """Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
 hashes every hyperparameter; these leave the hash while they hold their default, so that adding
 a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
@@ -300,12 +305,14 @@ VECTOR_LEARNER: dict[str, Any] = {
     "actor_hidden": (128, 128), "critic_hidden": (128, 128),
     # uniformly random warm-up, then arm i explores with its own fixed σ, spaced over this range
     "random_warmup": True, "warmup_steps": 5000, "exploration": "gaussian", "exploration_scales": (0.05, 0.5),
+    # where θ1 wraps at ±π the raw state jumps from +1 to −1, and a policy of it chattered there (2 of 5 stalled arms)
+    "angle_input": "cos_sin",
 }
 """The vectorised learner's values on physical states (``VectorisedDDPG``); sources in
 :data:`VECTOR_LEARNER_SOURCES`."""
 
 VECTOR_PIXEL_LEARNER: dict[str, Any] = {
-    **VECTOR_LEARNER,
+    **{name: value for name, value in VECTOR_LEARNER.items() if name != "angle_input"},  # frames have no angles
     # from frames: one encoder shared and trained by the critic (the pixel learner's), ending in keypoints
     "encoder": "shared", "centred_input": True, "trunk_features": 50,
     "conv_layers": ((16, 4, 4), (32, 3, 1)), "conv_output": "keypoints",
@@ -324,6 +331,7 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "warmup_steps": "ours (5 000 steps: 156 vector steps of 32 arms)",
     "exploration": "FastTD3 (Gaussian noise, a fixed σ per environment)",
     "exploration_scales": "FastTD3 (σ from 0.001 to 0.4 across environments); ours 0.05–0.5",
+    "angle_input": "ours: cos and sin of each angle (measured: bench/bench_time_to_reach.py)",
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
     "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "DrQ-v2 (50)",
     "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1 for 16×16 maps",

@@ -36,7 +36,7 @@ from reacher.learning.algorithms.drq_ddpg import random_shift
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.networks import (
-    ActorHead, CriticHead, EncodedActor, EncodedCritic, conv_front, is_frame_space, soft_update,
+    ActorHead, AngleFeatures, CriticHead, EncodedActor, EncodedCritic, conv_front, is_frame_space, soft_update,
 )
 from reacher.learning.replay import VectorReplayBuffer
 from reacher.profiles import VECTOR_LEARNER, Hyperparameters
@@ -83,8 +83,11 @@ class VectorisedDDPG:
         space, action_dim = self.env.single_observation_space, self.env.single_action_space.shape[0]
         torch.manual_seed(seed)
         frames = is_frame_space(space)
-        self.encoder: nn.Module = conv_front(space.shape, hp).to(self.device) if frames else nn.Identity()
-        features = self.encoder.features if frames else space.shape[0]
+        if frames:
+            self.encoder: nn.Module = conv_front(space.shape, hp).to(self.device)
+        else:
+            self.encoder = AngleFeatures() if hp.angle_input == "cos_sin" else nn.Identity()
+        features = getattr(self.encoder, "features", space.shape[0])
         self.critic = CriticHead(features, action_dim, hp, twins=2 if hp.twin_critics else 1).to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor = ActorHead(features, action_dim, hp).to(self.device)
