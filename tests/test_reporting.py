@@ -189,3 +189,18 @@ def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_say
     assert td3["reached"] == "0 of 1" and td3["median seconds"] is None or np.isnan(td3["median seconds"])
     assert "0.46, 570, 0.30 at 50 000" in td3["best of the others (success, mean steps, direct reach)"]
     assert len(time_to_reach_figure(benchmark).axes[0].get_yticklabels()) == 3
+
+
+def test_the_readmes_results_block_is_what_the_committed_tables_give():
+    """The README states no result the tables do not hold: its block between the markers is exactly
+    what :func:`reacher.reporting.readme.results_block` builds from the committed tables (edit a
+    table, or the block, and this fails until ``python -m reacher.reporting.readme`` is run)."""
+    from reacher import paths
+    from reacher.reporting.readme import BEGIN, END, readme_with_block, results_block
+
+    readme = (paths.ROOT / "README.md").read_text()
+    block = readme[readme.index(BEGIN):readme.index(END) + len(END)]
+    assert block == results_block()
+    assert "| distributed DDPG |" in block  # the full 6.1 table is committed, so its rows are there
+    with pytest.raises(ValueError, match="no results block"):
+        readme_with_block("# a README without markers", block)

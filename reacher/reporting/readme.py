@@ -1,0 +1,94 @@
+"""The README's results block, generated from the committed tables so that it never states a number
+the tables do not hold. ::
+
+    python -m reacher.reporting.readme          # rewrite the block between the markers
+    python -m reacher.reporting.readme --check  # exit 1 where the README's block differs
+
+``tests/test_reporting.py`` fails when the README's block differs from what the tables give.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from reacher import paths
+from reacher.reporting.time_to_reach import load_time_to_reach, time_to_reach_table
+
+BEGIN, END = "<!-- results:begin (python -m reacher.reporting.readme) -->", "<!-- results:end -->"
+THESIS_ROWS = ("DDPG baseline", "distributed DDPG", "asynchronous DDPG")
+
+
+def _physical_rows(table: Path) -> list[str]:
+    frame = pd.read_csv(table).set_index("experiment")
+    lines = []
+    for row in THESIS_ROWS:
+        if row not in frame.index:
+            continue
+        r = frame.loc[row]
+        interval = "" if pd.isna(r["low"]) else f", {r['interval']} {r['low']:.1f}–{r['high']:.1f}"
+        lines.append(f"| {row} | {int(r['n'])} | {r['mean']:.1f} %{interval} | {r['mean steps']:.0f} | "
+                     f"{r['runs at a corner']} | {r['thesis mean']:.1f} % |")
+    return lines
+
+
+def results_block(root: Path | None = None) -> str:
+    """The block's Markdown, from ``results/full/tables/experimentsPhysicalStates.csv``, the quick
+    end-to-end table and the time-to-reach benchmark, each named with its file."""
+    root = root or paths.ROOT
+    lines = [BEGIN, ""]
+    full = root / "results" / "full" / "tables" / "experimentsPhysicalStates.csv"
+    if full.exists():
+        lines += ["Thesis 6.1 at its budget (15 runs × 1.6 M steps planned; n: the runs notebook 04 last read at `full`), from",
+                  f"[`{full.relative_to(root)}`]({full.relative_to(root)}):", "",
+                  "| algorithm | n | success (mean, interval) | mean steps | runs at a corner | thesis |",
+                  "|---|---|---|---|---|---|", *_physical_rows(full), ""]
+    end_to_end = root / "results" / "quick" / "tables" / "experimentsEndToEnd.csv"
+    if end_to_end.exists():
+        frame = pd.read_csv(end_to_end)
+        corners = int((frame["runs at a corner"].astype(str).str.split(" of ").str[0].replace("not checked", "0")
+                       .astype(int) > 0).sum())
+        lines += [f"End to end from pixels at quick ([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
+                  f"{corners} of {len(frame)} rows have runs acting as a corner's constant action.", ""]
+    benchmark = load_time_to_reach(root / "results" / "quick" / "time_to_reach.json")
+    if benchmark is not None:
+        reach = time_to_reach_table(benchmark)
+        lines += ["Time to reach on one core (`bench/bench_time_to_reach.py`, "
+                  f"{benchmark['machine']['platform']}):", ""]
+        for _, row in reach.iterrows():
+            got = (f"median {row['median seconds']:.0f} s ({row['seconds (range)']} s)" if pd.notna(row["median seconds"])
+                   else f"not within {row['cap (s)']:.0f} s")
+            lines.append(f"- {row['learner']}: {row['reached']} seeds reached, {got}")
+        lines.append("")
+    return "\n".join([*lines, END])
+
+
+def readme_with_block(readme: str, block: str) -> str:
+    """``readme`` with its block replaced (``ValueError`` where the markers are missing)."""
+    if BEGIN not in readme or END not in readme:
+        raise ValueError(f"README.md has no results block: expected the markers {BEGIN!r} and {END!r}")
+    head, rest = readme.split(BEGIN, 1)
+    return head + block + rest.split(END, 1)[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Regenerate (or --check) the README's results block.")
+    parser.add_argument("--check", action="store_true", help="exit 1 where the block differs from the tables")
+    args = parser.parse_args(argv)
+    readme_path = paths.ROOT / "README.md"
+    readme = readme_path.read_text()
+    updated = readme_with_block(readme, results_block())
+    if args.check:
+        if updated != readme:
+            print("README.md's results block differs from the committed tables: run python -m reacher.reporting.readme")
+            return 1
+        return 0
+    paths.write_atomic(readme_path, updated)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
