@@ -300,7 +300,8 @@ VECTOR_LEARNER: dict[str, Any] = {
     "num_envs": 32, "updates_per_step": 2, "batch_size": 256, "replay_size": 200_000,
     # the critic's learning signal: n-step returns, twin critics with a delayed actor (TD3)
     "n_step": 3, "twin_critics": True, "gamma": 0.99, "critic_l2": 0.0,
-    "actor_learning_rate": 3e-4, "critic_learning_rate": 3e-4, "tau": 0.01,
+    # 1e-3 reached in about half the steps of 3e-4 (seed 0: 256 000 against 448 000)
+    "actor_learning_rate": 1e-3, "critic_learning_rate": 1e-3, "tau": 0.01,
     # small networks: the state is 4 numbers; 128 wide costs a quarter of 256 per update
     "actor_hidden": (128, 128), "critic_hidden": (128, 128),
     # uniformly random warm-up, then arm i explores with its own fixed σ, spaced over this range
@@ -315,7 +316,9 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
     **{name: value for name, value in VECTOR_LEARNER.items() if name != "angle_input"},  # frames have no angles
     # from frames: one encoder shared and trained by the critic (the pixel learner's), ending in keypoints
     "encoder": "shared", "centred_input": True, "trunk_features": 50,
-    "conv_layers": ((16, 4, 4), (32, 3, 1)), "conv_output": "keypoints",
+    "conv_layers": ((16, 4, 4), (16, 3, 1)), "conv_output": "keypoints",
+    # a keypoint update costs ~25 ms at batch 128 and three times that at 256 (the softmax over the maps)
+    "batch_size": 128, "actor_learning_rate": 3e-4, "critic_learning_rate": 3e-4,
 }
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
@@ -325,16 +328,17 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "batch_size": "measured on this CPU (FastTD3: 32 768 on a GPU)",
     "replay_size": "ours (200 000 transitions: every step of a 10-minute run)",
     "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)", "gamma": "DrQ-v2 and FastTD3 (0.99)",
-    "critic_l2": "TD3 (none)", "actor_learning_rate": "TD3 and DrQ (3e-4)", "critic_learning_rate": "TD3 and DrQ (3e-4)",
+    "critic_l2": "TD3 (none)", "actor_learning_rate": "TD3's 1e-3 (measured here against 3e-4: bench/bench_time_to_reach.py)",
+    "critic_learning_rate": "TD3's 1e-3 (measured here against 3e-4: bench/bench_time_to_reach.py)",
     "tau": "DrQ-v2 (0.01)", "actor_hidden": "measured on this CPU (128 against 256 wide)",
     "critic_hidden": "measured on this CPU (128 against 256 wide)", "random_warmup": "SB3's learning_starts",
     "warmup_steps": "ours (5 000 steps: 156 vector steps of 32 arms)",
     "exploration": "FastTD3 (Gaussian noise, a fixed σ per environment)",
     "exploration_scales": "FastTD3 (σ from 0.001 to 0.4 across environments); ours 0.05–0.5",
-    "angle_input": "ours: cos and sin of each angle (measured: bench/bench_time_to_reach.py)",
+    "angle_input": "ours: cos and sin of each angle (measured, seeds 0 and 1: 448 000 steps to reach against 896 000 and 736 000 raw)",
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
     "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "DrQ-v2 (50)",
-    "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1 for 16×16 maps",
+    "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1: 17×17 maps",
     "conv_output": "Levine et al. 2016 (spatial soft-argmax: positions for a reaching task)",
 }
 """Where each of :data:`VECTOR_LEARNER`'s and :data:`VECTOR_PIXEL_LEARNER`'s values comes from."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import textwrap
 import warnings
 from pathlib import Path
@@ -15,7 +16,7 @@ from matplotlib.patches import Arc
 
 from reacher import paths
 from reacher.envs.kinematics import forward_kinematics
-from reacher.reporting.success import every_run_at_a_corner
+from reacher.reporting.success import corner_count, every_run_at_a_corner
 
 FIGURE_MESSAGE = "saved figure: "
 """Prefix of the line :func:`save_figure` prints; the notebook tests read it back."""
@@ -23,12 +24,31 @@ FIGURE_MESSAGE = "saved figure: "
 
 def save_figure(figure: Figure, label: str, profile: str = "quick") -> Path:
     """Write ``<label>.png`` (and a PDF beside it) into ``profile``'s figures folder
-    (:func:`reacher.paths.figures_dir`), print where, and return the PNG path."""
+    (:func:`reacher.paths.figures_dir`), print where, and return the PNG path. A figure whose
+    titles do not name ``profile`` gets it in its heading first (:func:`name_profile`)."""
+    name_profile(figure, profile)
     png = paths.figures_dir(profile) / f"{label}.png"
     figure.savefig(png, dpi=150, bbox_inches="tight")
     figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight", metadata={"CreationDate": None})  # reproducible bytes
     print(f"{FIGURE_MESSAGE}{png}")
     return png
+
+
+def _titles(figure: Figure) -> list[str]:
+    suptitle = figure._suptitle.get_text() if figure._suptitle is not None else ""
+    return [suptitle, *(ax.get_title(loc) for ax in figure.axes for loc in ("left", "center", "right")),
+            *(text.get_text() for text in figure.texts)]
+
+
+def name_profile(figure: Figure, profile: str) -> None:
+    """Say which profile's records a figure draws, unless one of its titles already names it: after
+    its suptitle where it has one, else in a heading line above everything."""
+    if any(re.search(rf"\b{re.escape(profile)}\b", title) for title in _titles(figure)):
+        return
+    if figure._suptitle is not None and figure._suptitle.get_text():
+        figure._suptitle.set_text(f"{figure._suptitle.get_text()} (profile {profile})")
+    else:
+        figure.text(0.5, 1.0, f"profile {profile}", ha="center", va="bottom", fontsize=10)
 
 
 def frame_strip(frames: np.ndarray, titles: list[str]) -> Figure:
@@ -74,18 +94,59 @@ def labelled_physical_states(frame: np.ndarray, angles: np.ndarray, target: np.n
     return figure
 
 
-def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: str = "") -> Figure:
+REFERENCE_STYLES = (("--", "tab:gray"), (":", "tab:green"), ("-.", "tab:orange"), ((0, (5, 1, 1, 1, 1, 1)), "tab:purple"),
+                    ((0, (1, 3)), "tab:brown"))
+"""Line styles and colours of the reference levels, in the order a figure gets them (no red: corner runs are red)."""
+
+
+def reference_success_levels(table: pd.DataFrame) -> dict[str, float]:
+    """The reference levels of success (%) in a table with the reference rows of
+    :func:`reacher.reporting.success.success_table` or :func:`~reacher.reporting.success.score_summary`
+    of :func:`~reacher.reporting.success.reference_scores` (``experiment``, ``mean``): the uniformly
+    random policy, the best constant action and the corners, corners of equal success as one level
+    (the pairs (+1, +1), (−1, −1) and (+1, −1), (−1, +1) score alike on the same episodes)."""
+    from reacher.learning.evaluation import CORNERS
+    from reacher.reporting.success import CONSTANT_LABEL, RANDOM_LABEL, corner_label
+
+    rows = table.set_index("experiment")["mean"]
+    levels = {name: float(rows[label]) for name, label in (("random policy", RANDOM_LABEL),
+                                                           ("best constant action", CONSTANT_LABEL)) if label in rows.index}
+    corners: dict[float, list[str]] = {}
+    for corner in CORNERS:
+        if corner_label(corner) in rows.index:
+            corners.setdefault(round(float(rows[corner_label(corner)]), 6), []).append(
+                f"({corner[0]:+.0f}, {corner[1]:+.0f})".replace("-", "−"))
+    levels |= {f"corner{'s' * (len(names) > 1)} {', '.join(names)}": level for level, names in corners.items()}
+    return levels
+
+
+def _reference_lines(ax, references: dict[str, float], horizontal: bool, scale: float = 1.0, unit: str = " %") -> list:
+    """``references`` (label → level) as lines across ``ax`` (:data:`REFERENCE_STYLES`); returns their legend handles."""
+    handles = []
+    for (label, level), (style, colour) in zip(references.items(), REFERENCE_STYLES):
+        draw = ax.axhline if horizontal else ax.axvline
+        handles.append(draw(level * scale, color=colour, linestyle=style, linewidth=1.2, alpha=0.8, zorder=1,
+                            label=f"{label} ({level:.0f}{unit})"))
+    return handles
+
+
+def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: str = "",
+                    references: dict[str, float] | None = None) -> Figure:
     """Share of successful episodes over the last ``window`` episodes against the global step,
-    one line per name (the thesis' fig:episodesPhysicalstates)."""
+    one line per name, each one run (the legend says so); ``references``: label → test success
+    (%) of the reference policies, drawn as lines where given."""
     figure, ax = plt.subplots(figsize=(7, 4))
     for name, record in records.items():
         record = record.sort_values("step")
-        ax.plot(record["step"], record["success"].astype(float).rolling(window, min_periods=1).mean(), label=name)
+        ax.plot(record["step"], record["success"].astype(float).rolling(window, min_periods=1).mean(),
+                label=f"{name} (1 run)")
+    _reference_lines(ax, references or {}, horizontal=True, scale=0.01)
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title)
-    ax.legend()
+    ax.set_title(f"{title}\none run per curve (n = 1): training episodes, with exploration noise" if title else
+                 "one run per curve (n = 1): training episodes, with exploration noise", fontsize=10)
+    ax.legend(fontsize=8, loc="lower right")
     figure.tight_layout()
     return figure
 
@@ -103,10 +164,12 @@ def success_curve(record: pd.DataFrame, grid: np.ndarray, window: int = 25) -> n
     return curve
 
 
-def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int = 25, points: int = 200) -> Figure:
+def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int = 25, points: int = 200,
+                   references: dict[str, float] | None = None) -> Figure:
     """fig:episodesPhysicalstates: for each experiment, the mean over its runs of the share of
     successful episodes over the last ``window``, with a band of ± one SD across runs (a single
-    run's curve alone, and the title says so)."""
+    run's curve alone, and the title says so); ``references``: label → test success (%) of the
+    reference policies (:func:`reference_success_levels`), drawn as lines where given."""
     grid = np.linspace(0, steps, points)
     figure, ax = plt.subplots(figsize=(7, 4))
     for label, records in runs.items():
@@ -118,46 +181,73 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
             mean, sd = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
         (line,) = ax.plot(grid, mean, label=f"{label} ({len(records)} run{'s' * (len(records) != 1)})")
         ax.fill_between(grid, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color=line.get_color(), alpha=0.2)
+    _reference_lines(ax, {f"{name}, test" : level for name, level in (references or {}).items()}, horizontal=True,
+                     scale=0.01)
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
     counts = {len(records) for records in runs.values() if records}
     ax.set_title(("one run per curve, no band" if counts == {1} else "mean over runs, band ± 1 SD")
                  + ": training episodes, with exploration noise (the test scores are the tables')", fontsize=9)
-    ax.legend()
+    ax.legend(fontsize=8)
     figure.tight_layout()
     return figure
+
+
+def _variant_words(variant: str) -> str:
+    """An ablation variant's code name (``async_ddpg``) in words: its physical-state experiment's label."""
+    from reacher.experiments import EXPERIMENTS
+
+    experiment = EXPERIMENTS.get(f"physical_{variant}")
+    return experiment.label if experiment is not None else variant.replace("_", " ")
 
 
 def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
     """Per variant (rows), each cell's runs: their test mean steps beside the reference policies'
     (``references``: label → mean steps, drawn as lines), and the critic's sign agreement with
-    ∂r/∂a early in training (open) and at the end (filled), beside the 50 % of chance."""
+    ∂r/∂a early in training (open) and at the end (filled), beside the 50 % of chance. Each cell's
+    n runs under its name, the variants in words, one legend below the panels."""
+    from matplotlib.lines import Line2D
+
     variants = list(dict.fromkeys(runs["variant"]))
-    figure, axes = plt.subplots(len(variants), 2, figsize=(12, 3.2 * len(variants)), squeeze=False)
+    sizes = sorted(set(runs.groupby(["variant", "cell"]).size()))
+    figure, axes = plt.subplots(len(variants), 2, figsize=(12, 3.6 * len(variants) + 1.2), squeeze=False,
+                                layout="constrained")
+    chance = None
     for row, variant in zip(axes, variants):
         part = runs[runs["variant"] == variant]
         cells = list(dict.fromkeys(part["cell"]))
+        counts = part.groupby("cell").size()
         where = {cell: i for i, cell in enumerate(cells)}
         x = part["cell"].map(where).to_numpy(dtype=float)
         jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(part))
-        row[0].scatter(x + jitter, part["mean_steps"], c=np.where(part["at corner"], "tab:red", "tab:blue"), s=18)
-        for (label, steps), style in zip(references.items(), ("--", ":", "-.", "-")):
-            row[0].axhline(steps, color="grey", linestyle=style, linewidth=1, label=f"{label} ({steps:.0f})")
+        words = _variant_words(variant)
+        row[0].scatter(x + jitter, part["mean_steps"], c=np.where(part["at corner"], "tab:red", "tab:blue"), s=18,
+                       zorder=3)
+        lines = _reference_lines(row[0], references, horizontal=True, unit=" steps")
         row[0].set_ylabel("test mean steps")
-        row[0].set_title(f"{variant}: red = ends at a corner")
-        row[0].legend(fontsize=6, loc="best")
-        row[1].scatter(x - 0.1, part["early agreement"], facecolors="none", edgecolors="tab:blue", s=18,
-                       label=f"at step {int(part['early step'].iloc[0]):,}")
-        row[1].scatter(x + 0.1, part["agreement"], color="tab:blue", s=18, label="at the end")
-        row[1].axhline(0.5, color="grey", linestyle="--", linewidth=1)
-        row[1].set_ylabel("sign ∂Q/∂a = sign ∂r/∂a")
-        row[1].set_title(f"{variant}: the critic's action gradient")
-        row[1].legend(fontsize=7)
+        row[0].set_title(f"{words}: each run's test mean steps", fontsize=10)
+        row[1].scatter(x - 0.1, part["early agreement"], facecolors="none", edgecolors="tab:blue", s=18, zorder=3)
+        row[1].scatter(x + 0.1, part["agreement"], color="tab:blue", s=18, zorder=3)
+        chance = row[1].axhline(0.5, color="grey", linestyle="--", linewidth=1)
+        row[1].set_ylabel("share with sign ∂Q/∂a = sign ∂r/∂a", fontsize=9)
+        row[1].set_title(f"{words}: the critic's action gradient against the reward's", fontsize=10)
         for ax in row:
             ax.set_xticks(range(len(cells)))
-            ax.set_xticklabels(cells, rotation=25, ha="right", fontsize=7)
-    figure.tight_layout()
+            ax.set_xticklabels([cell if len(sizes) == 1 else f"{cell} (n = {counts[cell]})" for cell in cells],
+                               rotation=25, ha="right", fontsize=7)
+            ax.set_xlim(-0.5, len(cells) - 0.5)
+    early = int(runs["early step"].iloc[0])
+    handles = [Line2D([], [], ls="", marker="o", color="tab:blue", label="a run: test mean steps"),
+               Line2D([], [], ls="", marker="o", color="tab:red", label="a run whose actor ends at a corner"),
+               *lines,
+               Line2D([], [], ls="", marker="o", mfc="none", mec="tab:blue", label=f"agreement at step {early:,}"),
+               Line2D([], [], ls="", marker="o", color="tab:blue", label="agreement at the end"),
+               Line2D([], [], color="grey", ls="--", lw=1, label="agreement by chance (0.5)")]
+    figure.suptitle("Ablation of the parallel variants' corner policies (not in the thesis): "
+                    + (f"n = {sizes[0]} run{'s' * (sizes[0] != 1)} per cell" if len(sizes) == 1 else
+                       f"n = {sizes[0]}–{sizes[-1]} runs per cell (each cell's under its name)"), fontsize=11)
+    figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     return figure
 
 
@@ -193,35 +283,50 @@ def state_predictions(frames: np.ndarray, true_states: np.ndarray, predicted: di
 def reconstructions(frames: np.ndarray, mean_frame: np.ndarray, decoded: np.ndarray, mean_removal: bool) -> Figure:
     """fig:fullAutoencoderPrediction's columns for each frame (a row): input, input − mean,
     reconstruction, mean, reconstruction + mean. ``decoded`` is the decoder's output in [0, 1]
-    (centred where ``mean_removal``); without mean removal the two centred columns are empty.
-    Grey frames are (N, S, S), colour ones (N, S, S, 3) with ``decoded`` channels last; a centred
-    colour image is shown as (x + 1) / 2."""
-    titles = ["input", "input − mean", "reconstruction", "mean", "reconstruction + mean"]
-    figure, axes = plt.subplots(len(frames), 5, figsize=(9, 1.9 * len(frames)), squeeze=False)
+    (centred where ``mean_removal``). Without mean removal there is no mean to subtract or add
+    back: only input and reconstruction are drawn, and the title says why. Grey frames are
+    (N, S, S), colour ones (N, S, S, 3) with ``decoded`` channels last; a centred colour image is
+    shown as (x + 1) / 2."""
+    titles = (["input", "input − mean", "reconstruction", "mean", "reconstruction + mean"] if mean_removal
+              else ["input", "reconstruction"])
+    figure, axes = plt.subplots(len(frames), len(titles), figsize=(1.8 * len(titles) + 0.4, 1.9 * len(frames) + 0.5),
+                                squeeze=False)
     for row, (frame, output) in enumerate(zip(frames, decoded)):
         x = frame.astype(np.float32) / 255.0
-        images = [x, x - mean_frame if mean_removal else None, output, mean_frame if mean_removal else None,
-                  output + mean_frame if mean_removal else None]
+        images = [x, x - mean_frame, output, mean_frame, output + mean_frame] if mean_removal else [x, output]
         for column, image in enumerate(images):
             ax = axes[row, column]
-            if image is not None:
-                centred = column in (1, 2) and mean_removal
-                if image.ndim == 3:  # colour
-                    ax.imshow(np.clip((image + 1) / 2 if centred else image, 0, 1), interpolation="nearest")
-                else:
-                    ax.imshow(image, cmap="gray", vmin=-1 if centred else 0, vmax=1, interpolation="nearest")
+            centred = mean_removal and column in (1, 2)
+            if image.ndim == 3:  # colour
+                ax.imshow(np.clip((image + 1) / 2 if centred else image, 0, 1), interpolation="nearest")
+            else:
+                ax.imshow(image, cmap="gray", vmin=-1 if centred else 0, vmax=1, interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])
             if row == 0:
                 ax.set_title(titles[column], fontsize=8)
+    figure.suptitle("with mean removal: centred columns drawn over [−1, 1]" if mean_removal else
+                    "without mean removal: input and reconstruction only\n(no mean is subtracted or added back)",
+                    fontsize=9)
     figure.tight_layout()
     return figure
 
 
-def pretraining_losses(curves: dict[str, pd.DataFrame]) -> Figure:
-    """Each pretraining's losses against its batches (log scale), one panel per loss; a loss whose
-    curves lie orders of magnitude apart (a VAE's summed error beside mean squared errors) gets a
-    panel per scale. One colour per pretraining throughout, named in one legend below."""
+LOSS_WORDS: dict[str, tuple[str, str]] = {
+    "state": ("state loss: the physical states predicted", "mean squared error of the 4 states"),
+    "reconstruction": ("reconstruction loss: the frame reconstructed", "squared error of the pixels"),
+    "kl": ("KL divergence of the VAE's code from N(0, I)", "KL divergence per frame (nats)"),
+    "action": ("action loss: the action between two frames", "mean squared error of the 2 actions"),
+    "next_code": ("next-code loss: the next frame's code predicted", "mean squared error of the code"),
+}
+"""Each pretraining loss (a key of the models' ``losses``) in words: its panel's title and y label."""
+
+
+def pretraining_losses(curves: dict[str, pd.DataFrame], columns: int = 4) -> Figure:
+    """Each pretraining's losses against its batches (log scale), one panel per loss (titles and y
+    labels in words, :data:`LOSS_WORDS`), at most ``columns`` panels a row, rows balanced; a loss whose curves lie
+    orders of magnitude apart (a VAE's summed error beside mean squared errors) gets a panel per
+    scale. One colour per pretraining throughout, named in one legend below (``#i``: its run)."""
     colours = {label: f"C{i % 10}" for i, label in enumerate(curves)}
     losses = sorted({c for frame in curves.values() for c in frame.columns if c != "batch"})
     panels = []
@@ -233,52 +338,102 @@ def pretraining_losses(curves: dict[str, pd.DataFrame]) -> Figure:
             scale = float(np.nanmedian(groups[-1][0][1][loss]))
             (groups.append([member]) if float(np.nanmedian(member[1][loss])) > 100 * scale else groups[-1].append(member))
         panels += [(loss, group, len(groups) > 1) for group in groups]
-    figure, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.8), squeeze=False)
-    for ax, (loss, group, split) in zip(axes[0], panels):
+    rows = math.ceil(len(panels) / columns)
+    columns = math.ceil(len(panels) / rows)  # balanced: 5 panels as 3 + 2, not 4 + 1
+    figure, axes = plt.subplots(rows, columns, figsize=(4.4 * columns, 3.4 * rows + 0.8), squeeze=False,
+                                layout="constrained")
+    for i, (ax, (loss, group, split)) in enumerate(zip(axes.flat, panels)):
         for label, frame in group:
             ax.plot(frame["batch"], frame[loss], label=label, lw=1, color=colours[label])
         ax.set_yscale("log")
         ax.set_xlabel("batch")
+        title, ylabel = LOSS_WORDS.get(loss, (f"{loss.replace('_', ' ')} loss", "loss"))
+        ax.set_ylabel(f"{textwrap.fill(ylabel, 38)}\n(log scale)", fontsize=8)
         names = ", ".join(label for label, _ in group)
-        ax.set_title(f"{loss} loss" + (f"\n({names}: own scale)" if split else ""), fontsize=9)
+        larger = split and i > 0 and panels[i - 1][0] == loss  # the loss's panels go from the smallest scale up
+        scale = "on its own scale, ≥ 100× the other panel's" if larger else "on its own scale"
+        ax.set_title(title + (f"\n{textwrap.fill(f'{scale}: {names}', 56)}" if split else ""), fontsize=9)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
     handles = {label: plt.Line2D([], [], color=colour, lw=1.5) for label, colour in colours.items()}
-    figure.legend(handles.values(), handles.keys(), loc="lower center", ncol=min(3, len(handles)), fontsize=7,
+    figure.legend(handles.values(), handles.keys(), loc="outside lower center", ncol=min(3, len(handles)), fontsize=7,
                   frameon=False)
-    figure.tight_layout(rect=(0, 0.06 * ((len(handles) + 2) // 3), 1, 1))
     return figure
 
 
-def thesis_comparison(table: pd.DataFrame) -> Figure:
+def thesis_comparison(table: pd.DataFrame, references: dict[str, float] | None = None,
+                      profile: str | None = None) -> Figure:
     """For each thesis row (``reacher.reporting.appendix.comparison_table``), the thesis' mean (a cross) and
-    ours with its interval (a dot and a bar; none for one run), one panel per section; beside each
-    row our n, the interval's kind, the runs at a corner and both budgets."""
+    ours with its interval (a marker and a bar; none for one run), one panel per section; beside each
+    row our n, the interval's kind, the runs at a corner, the profile whose records it reads and both
+    budgets. ``profile``: the figure's (its title names it); a row read from another profile's
+    records (column ``records``) gets a hollow square instead of a dot, and the legend says whose.
+    ``references``: label → success (%) of the reference policies (:func:`reference_success_levels`),
+    drawn as lines in every panel. A row with every run at a corner is red, one with some
+    half red and annotated "k of n runs at a corner"."""
+    from matplotlib.lines import Line2D
+
+    sources = list(dict.fromkeys(source for source in table["records"] if source))
+    profile = profile or (sources[0] if sources else "")
+    markers = {source: ("o", "tab:blue") if source == profile else ("s", "white") for source in [profile, *sources]}
     sections = list(dict.fromkeys(table["section"]))
-    heights = [max(1.5, 0.5 * (table["section"] == s).sum()) for s in sections]
-    figure, axes = plt.subplots(len(sections), 1, figsize=(13, sum(heights) + 0.8), squeeze=False,
-                                gridspec_kw={"height_ratios": heights})
+
+    def note(row) -> str:
+        head = (f"n = {row.n} ({row.interval}); runs at a corner: {row.runs_at_a_corner}; records: {row.records}"
+                if row.n > 0 else "no runs yet")
+        return "\n".join([head, *textwrap.wrap(f"ours: {row.our_protocol}", 95, subsequent_indent="   "),
+                          *textwrap.wrap(f"thesis: {row.thesis_protocol}", 95, subsequent_indent="   ")])
+
+    notes = {section: [note(row) for row in table[table["section"] == section].rename(
+        columns=lambda c: c.replace(" ", "_")).itertuples()] for section in sections}
+    heights = [max(1.6, sum(0.16 * (text.count("\n") + 1) + 0.12 for text in notes[s])) for s in sections]
+    figure, axes = plt.subplots(len(sections), 1, figsize=(15, sum(heights) + 2.4), squeeze=False,
+                                gridspec_kw={"height_ratios": heights}, layout="constrained")
     for ax, section in zip(axes[:, 0], sections):
         rows = table[table["section"] == section].reset_index(drop=True)
         y = np.arange(len(rows))[::-1]
-        ax.scatter(rows["thesis mean"], y, marker="x", color="tab:gray", s=40, label="thesis (mean)", zorder=3)
+        _reference_lines(ax, references or {}, horizontal=False)
+        ax.scatter(rows["thesis mean"], y, marker="x", color="tab:gray", s=40, zorder=3)
         ours = (rows["n"] > 0).to_numpy()
         low = (rows["mean"] - rows["low"]).fillna(0).clip(lower=0)
         high = (rows["high"] - rows["mean"]).fillna(0).clip(lower=0)
-        ax.errorbar(rows["mean"][ours], y[ours], xerr=[low[ours], high[ours]], fmt="o", color="tab:blue", capsize=3,
-                    label="ours (mean, interval: bootstrap 95 % from n = 5, range below)", zorder=4)
-        at_corner = ours & rows["runs at a corner"].map(every_run_at_a_corner).to_numpy()
-        ax.scatter(rows["mean"][at_corner], y[at_corner], color="tab:red", s=40, zorder=5,
-                   label="ours, every run at a corner")
-        for yi, row in zip(y, rows.rename(columns=lambda c: c.replace(' ', '_')).itertuples()):
-            note = (f"n = {row.n} ({row.interval}); runs at a corner: {row.runs_at_a_corner}\n"
-                    if row.n > 0 else "no runs yet\n") + f"ours: {row.our_protocol}\nthesis: {row.thesis_protocol}"
-            ax.annotate(note, (1.01, yi), xycoords=("axes fraction", "data"), va="center", fontsize=5.5,
-                        color="tab:red" if row.n == 0 else "black", annotation_clip=False)
+        ax.errorbar(rows["mean"][ours], y[ours], xerr=[low[ours], high[ours]], fmt="none", ecolor="tab:blue",
+                    capsize=3, zorder=4)
+        for i in np.flatnonzero(ours):
+            row = rows.iloc[i]
+            marker, face = markers[row["records"]]
+            count = corner_count(row["runs at a corner"])
+            every, some = every_run_at_a_corner(row["runs at a corner"]), count is not None and 0 < count[0] < count[1]
+            colour = "tab:red" if every or some else "tab:blue"
+            ax.plot(row["mean"], y[i], marker=marker, ms=7, ls="", mec=colour, zorder=5,
+                    mfc=colour if every or some or face != "white" else "white",
+                    fillstyle="left" if some else "full", markerfacecoloralt="white")
+            if some:
+                ax.annotate(f"{count[0]} of {count[1]} runs at a corner", (row["mean"], y[i]), xytext=(0, 7),
+                            textcoords="offset points", ha="center", va="bottom", fontsize=8, color="tab:red", zorder=6)
+        for yi, text, n in zip(y, notes[section], rows["n"]):
+            ax.annotate(text, (1.01, yi), xycoords=("axes fraction", "data"), va="center", fontsize=7,
+                        color="tab:red" if n == 0 else "black", annotation_clip=False)
         ax.set_yticks(y)
-        ax.set_yticklabels(rows["experiment"], fontsize=7)
+        ax.set_yticklabels(rows["experiment"], fontsize=8)
+        ax.set_ylim(-0.6, len(rows) - 0.4)
         ax.set_xlim(-2, 102)
-        ax.set_title(f"thesis {section}", fontsize=9, loc="left")
+        ax.set_title(f"thesis {section}", fontsize=10, loc="left")
         ax.grid(axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("test success (%)")
-    axes[0, 0].legend(fontsize=7, loc="best")
-    figure.tight_layout(rect=(0, 0, 0.62, 1))
+    others = [source for source in sources if source != profile]
+    handles = [Line2D([], [], ls="", marker="x", color="tab:gray", label="thesis (mean)"),
+               Line2D([], [], ls="-", marker="o", color="tab:blue", label=f"ours, {profile} records (mean and interval)")]
+    handles += [Line2D([], [], ls="-", marker="s", color="tab:blue", mfc="white",
+                       label=f"ours, {source} records: no {profile} records of the row yet") for source in others]
+    handles += [Line2D([], [], ls="", marker="o", color="tab:red", label="ours, every run at a corner"),
+                Line2D([], [], ls="", marker="o", color="tab:red", fillstyle="left", markerfacecoloralt="white",
+                       label="ours, some runs at a corner (how many: above it)")]
+    handles += [Line2D([], [], color=colour, ls=style, lw=1.2, label=f"{label} ({level:.0f} %)")
+                for (label, level), (style, colour) in zip((references or {}).items(), REFERENCE_STYLES)]
+    figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    mixed = f"; rows without {profile} records from the {' and '.join(others)} profile's (hollow squares)" if others else ""
+    figure.suptitle(f"The thesis' chapter 6 against ours, profile {profile}{mixed}\nour interval: bootstrap 95 % "
+                    "from n = 5, the range for n = 2–4, none for n = 1; lines: the reference policies' test success",
+                    fontsize=10)
     return figure
