@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import BinaryIO, Callable
 
 ROOT: Path = Path(__file__).resolve().parent.parent
 NOTEBOOKS: Path = ROOT / "notebooks"
@@ -38,13 +39,17 @@ def figures_dir(profile: str = "quick") -> Path:
     return path
 
 
-def write_atomic(path: Path, text: str | bytes) -> None:
-    """Write ``text`` (or bytes) to ``path`` through a temporary file and a rename, so a reader never sees half."""
+def write_atomic(path: Path, text: str | bytes | Callable[[BinaryIO], None]) -> None:
+    """Write ``text`` (or bytes, or what a function writes into the binary file it is given, such as
+    ``torch.save``) to ``path`` through a temporary file and a rename, so a reader never sees half."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(handle, "wb" if isinstance(text, bytes) else "w") as file:
-            file.write(text)
+        with os.fdopen(handle, "w" if isinstance(text, str) else "wb") as file:
+            if callable(text):
+                text(file)
+            else:
+                file.write(text)
         os.chmod(temporary, 0o644)  # mkstemp's 0600 would hide results from other users
         os.replace(temporary, path)
     except BaseException:

@@ -8,7 +8,7 @@ import pandas as pd
 from reacher.experiments.catalogue import EXPERIMENTS, LEARNERS, PLANAR, SB3_LEARNERS
 from reacher.experiments.records import load_records
 from reacher.experiments.runs import run_specs
-from reacher.profiles import Profile, get_profile
+from reacher.profiles import Profile, as_profile
 
 
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
@@ -31,8 +31,8 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
     process schedule's rate: an upper bound). A resumed run's training time is the sum over its
     attempts, and its tests cost what the others' did (0 where every run was resumed; column
     ``measured on`` says so). An experiment with no such record has no estimate (NaN)."""
-    measured = get_profile(measured) if isinstance(measured, str) else measured
-    target = get_profile(target) if isinstance(target, str) else target
+    measured = as_profile(measured)
+    target = as_profile(target)
     rows = []
     for name, declared in EXPERIMENTS.items():
         if names is not None and name not in names:

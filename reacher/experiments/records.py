@@ -10,7 +10,7 @@ import pandas as pd
 
 from reacher.experiments.catalogue import Experiment
 from reacher.experiments.runs import run_specs
-from reacher.profiles import Profile, get_profile
+from reacher.profiles import Profile, as_profile
 
 
 def read_record(path: Path) -> dict:
@@ -29,7 +29,7 @@ def read_record(path: Path) -> dict:
 def load_records(name: str | Experiment, profile: str | Profile = "quick", device: str = "cpu") -> list[dict]:
     """The finished runs of experiment ``name`` under ``profile`` (only those of its current
     protocol), in run order. Raises ``ValueError`` naming a damaged record (:func:`read_record`)."""
-    profile = get_profile(profile) if isinstance(profile, str) else profile
+    profile = as_profile(profile)
     return [read_record(spec.path()) for spec in run_specs(name, profile, device) if spec.path().exists()]
 
 
@@ -52,5 +52,5 @@ def trained_state_model(name: str | Experiment, profile: str | Profile = "quick"
     experiment ``name`` wrote beside its record; ``device``: the one its run was asked for (part of its key)."""
     from reacher.representations import load_state_model
 
-    profile = get_profile(profile) if isinstance(profile, str) else profile
+    profile = as_profile(profile)
     return load_state_model(run_specs(name, profile, device)[run].model_path())

@@ -18,7 +18,7 @@ from reacher.experiments.ray_backend import run_on_ray
 from reacher.experiments.records import load_records
 from reacher.experiments.runs import RunSpec, experiment, readiness, run_specs
 from reacher.learning.algorithms.workers import worker_context
-from reacher.profiles import Profile, get_profile
+from reacher.profiles import Profile, as_profile
 
 
 POOL_PRELOAD = ("reacher.experiments.execution",)
@@ -79,7 +79,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
         raise ValueError(f"backend={backend!r}; expected one of {BACKENDS}")
     if address is not None and backend != "ray":
         raise ValueError(f"address={address!r} is for backend='ray', not {backend!r}")
-    profile = get_profile(profile) if isinstance(profile, str) else profile
+    profile = as_profile(profile)
     experiments = [experiment(name) for name in ([names] if isinstance(names, (str, Experiment)) else names)]
     if processes is None:
         processes = os.cpu_count() or 1

@@ -281,3 +281,8 @@ def get_profile(name: str, **overrides: Any) -> Profile:
         raise ValueError(f"profile parameter parallel_schedule={profile.parallel_schedule!r}; "
                          f"expected one of {CHOICES['schedule']}")
     return profile
+
+
+def as_profile(profile: str | Profile) -> Profile:
+    """``profile`` itself, or the profile of that name."""
+    return get_profile(profile) if isinstance(profile, str) else profile
