@@ -1,9 +1,12 @@
-"""Time to reach: each learner's training wall clock and environment steps, on one core, until its
+"""Time to reach: each learner's training time and environment steps, on one core, until its
 deterministic policy first reaches on the planar state reacher: direct reach ≥ 70 % and mean steps
-≤ 150 on a fixed test set (100 episodes, seeds 1 000 000 + i), checked every ``--check`` steps
-(the checks' own time not counted). A learner that does not get there within ``--cap`` seconds of
-training says so and gives its best check. Rows are appended to ``--out`` as each (learner, seed)
-ends, so an interrupted benchmark goes on where it stopped; notebook 03 draws the table and figure.
+≤ 150 on a fixed test set (100 episodes, seeds 1 000 000 + i), checked every ``--check`` steps.
+The time is the training's CPU seconds in this one process on one torch thread: what it takes with
+a core to itself, whatever else the machine runs (the wall clock is kept beside it); the checks'
+own time is not counted, each stage's checkpoint load and save are. A learner that does not get
+there within ``--cap`` CPU seconds says so and gives its best check. Rows are appended to ``--out``
+as each (learner, seed) ends, so an interrupted benchmark goes on where it stopped; notebook 03
+draws the table and figure.
 
     .venv/bin/python bench/bench_time_to_reach.py --learners vectorised_ddpg ddpg --seeds 0 1 2 --cap 600
 
@@ -16,7 +19,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -58,35 +63,42 @@ def check(policy) -> dict:
             "direct_reach": None if reach is None else reach[0]}
 
 
-def stage(learner: str, seed: int, steps: int, checkpoint: Path) -> tuple[object, float]:
-    """Train ``learner`` on to ``steps`` from its checkpoint: (its deterministic policy, training seconds so far)."""
+def stage(learner: str, seed: int, steps: int, checkpoint: Path) -> tuple[object, float, float]:
+    """Train ``learner`` on to ``steps`` from its checkpoint: (its deterministic policy, the stage's
+    CPU seconds, the training's wall seconds so far)."""
     method, overrides, _ = LEARNERS[learner]
+    started = time.process_time()
     if method.startswith("sb3_"):
         from reacher.learning.sb3_baseline import train_sb3
 
         model, _, wall_time = train_sb3(method, STATES, steps, seed, checkpoint, False, "cpu", 1000)
-        return (lambda observation: model.predict(observation, deterministic=True)[0]), wall_time
+        return ((lambda observation: model.predict(observation, deterministic=True)[0]), time.process_time() - started,
+                wall_time)
+    if LEARNERS[learner][0] in ("distributed_ddpg", "async_ddpg") and overrides.get("schedule") != "lockstep":
+        raise ValueError(f"{learner}: only the lockstep schedule runs in this process, where its CPU time is counted")
     result = train(method, STATES, steps=steps, seed=seed, device="cpu", checkpoint=checkpoint, progress=False,
                    **overrides)
-    return ActorPolicy(result.actor), result.wall_time
+    return ActorPolicy(result.actor), time.process_time() - started, result.wall_time
 
 
 def time_to_reach(learner: str, seed: int, cap: float, every: int, scratch: Path) -> dict:
     """Train in stages of ``every`` steps until the check passes or ``cap`` seconds of training are spent."""
     checkpoint = scratch / f"{learner}-{seed}.pt"
-    checks, steps = [], 0
+    checks, steps, cpu = [], 0, 0.0
     while True:
         steps += every
-        policy, wall_time = stage(learner, seed, steps, checkpoint)
-        result = {"steps": steps, "training_seconds": wall_time, **check(policy)}
+        policy, stage_cpu, wall_time = stage(learner, seed, steps, checkpoint)
+        cpu += stage_cpu
+        result = {"steps": steps, "training_cpu_seconds": cpu, "training_wall_seconds": wall_time, **check(policy)}
         checks.append(result)
-        print(f"{learner} seed {seed}: {steps} steps, {wall_time:.0f} s: success {result['success_rate']:.2f}, "
-              f"mean steps {result['mean_steps']:.0f}, direct reach {result['direct_reach']}", flush=True)
+        print(f"{learner} seed {seed}: {steps} steps, {cpu:.0f} CPU s ({wall_time:.0f} s wall): success "
+              f"{result['success_rate']:.2f}, mean steps {result['mean_steps']:.0f}, direct reach {result['direct_reach']}",
+              flush=True)
         reached = (result["direct_reach"] or 0.0) >= REACH_DIRECT and result["mean_steps"] <= REACH_STEPS
-        if reached or wall_time >= cap:
+        if reached or cpu >= cap:
             best = min(checks, key=lambda c: c["mean_steps"])
             return {"learner": learner, "seed": seed, "reached": reached,
-                    "seconds": wall_time if reached else None, "steps": steps if reached else None,
+                    "seconds": cpu if reached else None, "steps": steps if reached else None,
                     "cap_seconds": cap, "best": best, "checks": checks}
 
 
@@ -94,15 +106,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--learners", nargs="+", default=list(LEARNERS), choices=list(LEARNERS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--cap", type=float, default=600.0, help="seconds of training before a learner gives up")
+    parser.add_argument("--cap", type=float, default=600.0, help="CPU seconds of training before a learner gives up")
     parser.add_argument("--check", type=int, default=None, help="steps between checks (default: per learner)")
     parser.add_argument("--out", type=Path, default=paths.results_dir("quick") / "time_to_reach.json")
     args = parser.parse_args()
     torch.set_num_threads(1)  # one core, as the table says
     rows = json.loads(args.out.read_text())["rows"] if args.out.exists() else []
     done = {(row["learner"], row["seed"]) for row in rows}
-    machine = {"cpu_count": __import__("os").cpu_count(), "platform": platform.platform(),
-               "processor": platform.processor(), "torch": torch.__version__}
+    machine = {"cpu_count": os.cpu_count(), "platform": platform.platform(), "processor": platform.processor(),
+               "torch": torch.__version__, "git_commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT,
+                                                                       capture_output=True, text=True).stdout.strip()}
     with tempfile.TemporaryDirectory() as scratch:
         for learner in args.learners:
             for seed in args.seeds:

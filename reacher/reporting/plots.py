@@ -153,7 +153,7 @@ def constant_action_grid(grid: pd.DataFrame, episodes: int, tables_best: tuple[f
     ``success_rate``, ``mean_steps``, as :func:`~reacher.learning.evaluation.best_constant_action`
     returns it), each cell centred on its action. The search's winner (its rule: highest success,
     then fewest mean steps) is a red star; ``tables_best``, the best constant action of the success
-    tables (the ``reference_constant`` record's, a search of its own on other episodes), a white
+    tables (the ``reference_constant`` record's, a search of its own on other episodes), a magenta
     diamond where it is another action, with its success in this grid. Both open, so that their
     cells' colour shows."""
     heat = grid.pivot(index="elbow", columns="shoulder", values="success_rate").sort_index().sort_index(axis=1)
@@ -170,7 +170,7 @@ def constant_action_grid(grid: pd.DataFrame, episodes: int, tables_best: tuple[f
             ax.lines[-1].set_label(ax.lines[-1].get_label() + "\n(the success tables' best constant action too)")
         else:
             near = grid.iloc[((grid["shoulder"] - tables_best[0]) ** 2 + (grid["elbow"] - tables_best[1]) ** 2).argmin()]
-            ax.plot(*tables_best, "D", mfc="none", mec="white", mew=1.6, markersize=9, ls="",
+            ax.plot(*tables_best, "D", mfc="none", mec="magenta", mew=1.6, markersize=9, ls="",
                     label=f"the success tables' best constant action ({tables_best[0]:.2f}, {tables_best[1]:.2f}),\n"
                           f"its own search on other episodes; here {near['success_rate']:.0%}, "
                           f"{near['mean_steps']:.0f} mean steps")

@@ -69,7 +69,7 @@ def time_to_reach_figure(benchmark: dict) -> plt.Figure:
                    label="not within its cap" if len(missed) else None)
     ax.set_yticks(range(len(learners)), [LEARNER_LABELS.get(name, name) for name in learners])
     ax.set_xscale("log")
-    ax.set_xlabel("training seconds on one core until direct reach ≥ 70 % and mean steps ≤ 150")
+    ax.set_xlabel("training CPU seconds (one core) until direct reach ≥ 70 % and mean steps ≤ 150")
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
     ax.legend(unique.values(), unique.keys(), loc="lower right", fontsize=8)
