@@ -133,78 +133,23 @@ def _reference_lines(ax, references: dict[str, float], horizontal: bool, scale: 
     return handles
 
 
-def _cell_edges(centres: np.ndarray) -> np.ndarray:
-    """The edges of cells around sorted ``centres``: halfway between neighbours, half a step beyond the ends."""
-    centres = np.asarray(centres, dtype=float)
-    if len(centres) == 1:
-        return centres + np.array([-0.5, 0.5])
-    middle = (centres[1:] + centres[:-1]) / 2
-    return np.concatenate([[2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]])
-
-
-def grid_winner(grid: pd.DataFrame) -> pd.Series:
-    """The row of a constant-action grid that :func:`reacher.learning.evaluation.best_constant_action`
-    picks: the highest success rate, then the fewest mean steps."""
-    return grid.sort_values(["success_rate", "mean_steps"], ascending=[False, True], kind="stable").iloc[0]
-
-
-def constant_action_grid(grid: pd.DataFrame, episodes: int, tables_best: tuple[float, float] | None = None) -> Figure:
-    """Success rate of every constant action of a grid search (``grid``: ``shoulder``, ``elbow``,
-    ``success_rate``, ``mean_steps``, as :func:`~reacher.learning.evaluation.best_constant_action`
-    returns it), each cell centred on its action. The search's winner (its rule: highest success,
-    then fewest mean steps) is a red star; ``tables_best``, the best constant action of the success
-    tables (the ``reference_constant`` record's, a search of its own on other episodes), a magenta
-    diamond where it is another action, with its success in this grid. Both open, so that their
-    cells' colour shows."""
-    heat = grid.pivot(index="elbow", columns="shoulder", values="success_rate").sort_index().sort_index(axis=1)
-    shoulders, elbows = heat.columns.to_numpy(dtype=float), heat.index.to_numpy(dtype=float)
-    figure, ax = plt.subplots(figsize=(6.2, 5.0))
-    image = ax.pcolormesh(_cell_edges(shoulders), _cell_edges(elbows), heat.to_numpy(), cmap="viridis", vmin=0, vmax=1)
-    winner = grid_winner(grid)
-    ax.plot(winner["shoulder"], winner["elbow"], "*", markersize=15, mfc="none", mec="red", mew=1.6, ls="",
-            label=f"this search's best ({winner['shoulder']:.2f}, {winner['elbow']:.2f}): "
-                  f"{winner['success_rate']:.0%}, {winner['mean_steps']:.0f} mean steps")
-    if tables_best is not None:
-        same = np.allclose(tables_best, (winner["shoulder"], winner["elbow"]), atol=1e-6)
-        if same:
-            ax.lines[-1].set_label(ax.lines[-1].get_label() + "\n(the success tables' best constant action too)")
-        else:
-            near = grid.iloc[((grid["shoulder"] - tables_best[0]) ** 2 + (grid["elbow"] - tables_best[1]) ** 2).argmin()]
-            ax.plot(*tables_best, "D", mfc="none", mec="magenta", mew=1.6, markersize=9, ls="",
-                    label=f"the success tables' best constant action ({tables_best[0]:.2f}, {tables_best[1]:.2f}),\n"
-                          f"its own search on other episodes; here {near['success_rate']:.0%}, "
-                          f"{near['mean_steps']:.0f} mean steps")
-    ticks = np.linspace(-1, 1, 5)
-    ax.set_xticks(ticks)
-    ax.set_yticks(ticks)
-    ax.set_xlabel("shoulder action")
-    ax.set_ylabel("elbow action")
-    ax.set_aspect("equal")
-    ax.set_title(f"constant actions: {len(shoulders)} × {len(elbows)} grid, {episodes} episodes each", fontsize=10)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize=8, frameon=False)
-    figure.colorbar(image, label=f"success rate ({episodes} episodes per action)")
-    figure.tight_layout()
-    return figure
-
-
 def learning_curves(records: dict[str, pd.DataFrame], window: int = 25, title: str = "",
                     references: dict[str, float] | None = None) -> Figure:
     """Share of successful episodes over the last ``window`` episodes against the global step,
     one line per name, each one run (the legend says so); ``references``: label → test success
     (%) of the reference policies, drawn as lines where given."""
-    figure, ax = plt.subplots(figsize=(7, 4))
+    figure, ax = plt.subplots(figsize=(7, 4.6), layout="constrained")
     for name, record in records.items():
         record = record.sort_values("step")
         ax.plot(record["step"], record["success"].astype(float).rolling(window, min_periods=1).mean(),
                 label=f"{name} (1 run)")
-    _reference_lines(ax, references or {}, horizontal=True, scale=0.01)
+    _reference_lines(ax, references or {}, horizontal=True, scale=0.01, unit=" % on its tests")
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(f"{title}\none run per curve (n = 1): training episodes, with exploration noise" if title else
                  "one run per curve (n = 1): training episodes, with exploration noise", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
-    figure.tight_layout()
+    figure.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     return figure
 
 
@@ -228,7 +173,7 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
     run's curve alone, and the title says so); ``references``: label → test success (%) of the
     reference policies (:func:`reference_success_levels`), drawn as lines where given."""
     grid = np.linspace(0, steps, points)
-    figure, ax = plt.subplots(figsize=(7, 4))
+    figure, ax = plt.subplots(figsize=(7, 4.8), layout="constrained")
     for label, records in runs.items():
         if not records:
             continue
@@ -238,16 +183,14 @@ def success_curves(runs: dict[str, list[pd.DataFrame]], steps: int, window: int 
             mean, sd = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
         (line,) = ax.plot(grid, mean, label=f"{label} ({len(records)} run{'s' * (len(records) != 1)})")
         ax.fill_between(grid, np.clip(mean - sd, 0, 1), np.clip(mean + sd, 0, 1), color=line.get_color(), alpha=0.2)
-    _reference_lines(ax, {f"{name}, test" : level for name, level in (references or {}).items()}, horizontal=True,
-                     scale=0.01)
+    _reference_lines(ax, references or {}, horizontal=True, scale=0.01, unit=" % on its tests")
     ax.set_xlabel("environment steps (all workers)")
     ax.set_ylabel(f"successful episodes, last {window}")
     ax.set_ylim(-0.02, 1.02)
     counts = {len(records) for records in runs.values() if records}
     ax.set_title(("one run per curve, no band" if counts == {1} else "mean over runs, band ± 1 SD")
                  + ": training episodes, with exploration noise (the test scores are the tables')", fontsize=9)
-    ax.legend(fontsize=8)
-    figure.tight_layout()
+    figure.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     return figure
 
 
