@@ -204,3 +204,25 @@ def test_the_readmes_results_block_is_what_the_committed_tables_give():
     assert "| distributed DDPG |" in block  # the full 6.1 table is committed, so its rows are there
     with pytest.raises(ValueError, match="no results block"):
         readme_with_block("# a README without markers", block)
+
+
+def test_a_measured_table_is_read_as_committed_unless_remeasured(tmp_path, monkeypatch):
+    """A machine-dependent table is measured once and saved with its machine; after that a plain run
+    reads it and leaves the file's bytes as they were; ``remeasure`` measures it anew."""
+    from reacher.reporting.tables import measured_table
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    calls = []
+
+    def measure():
+        calls.append(1)
+        return pd.DataFrame({"what": ["a", "b"], "steps/s": [100.0 * len(calls), 3.5]})
+
+    first = measured_table("someThroughput", "quick", measure)
+    csv = tmp_path / "results" / "quick" / "tables" / "someThroughput.csv"
+    written = csv.read_bytes()
+    assert len(calls) == 1 and "cores" in first["measured on"].iloc[0]
+    again = measured_table("someThroughput", "quick", measure)
+    assert len(calls) == 1 and csv.read_bytes() == written and again["steps/s"].tolist() == [100.0, 3.5]
+    anew = measured_table("someThroughput", "quick", measure, remeasure=True)
+    assert len(calls) == 2 and anew["steps/s"].iloc[0] == 200.0 and csv.read_bytes() != written

@@ -29,6 +29,7 @@ PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
     "processes": ("None (one per core) or a positive int",
                   lambda v: v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0)),
     "rerun": ("True or False", lambda v: isinstance(v, bool)),
+    "remeasure": ("True or False", lambda v: isinstance(v, bool)),
     "learner_core_hours": ("a non-negative number",
                            lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0),
 }
@@ -168,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reacher.reporting.notebooks", description=__doc__.splitlines()[0])
     parser.add_argument("--profile", default="quick", choices=sorted(PROFILES))
     parser.add_argument("--rerun", action="store_true", help="recompute results that are already cached")
+    parser.add_argument("--remeasure", action="store_true",
+                        help="measure the machine-dependent tables (throughput, speed) anew instead of reading the committed ones")
     parser.add_argument("--only", nargs="*", default=None, help="notebook numbers or names (default: all)")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=JSON", help="further notebook parameters")
     args = parser.parse_args(argv)
@@ -180,8 +183,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(error))  # the usage and the message, no traceback
     for path in notebooks:
         parameters = dict(extra)
-        if args.rerun and "rerun" in papermill.inspect_notebook(str(path)):
+        declared = papermill.inspect_notebook(str(path))
+        if args.rerun and "rerun" in declared:
             parameters["rerun"] = True
+        if args.remeasure and "remeasure" in declared:
+            parameters["remeasure"] = True
         print(f"running {path.name} (profile {args.profile})", flush=True)
         output = run_notebook(path, profile=args.profile, **parameters)
         print(f"  executed copy: {output}", flush=True)

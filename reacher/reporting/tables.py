@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -10,6 +11,35 @@ import pandas as pd
 from reacher import paths
 from reacher.reporting import thesis
 from reacher.paths import write_atomic
+
+
+def machine_name() -> str:
+    """The machine a measurement ran on, as the measured tables name it."""
+    import os
+    import platform
+
+    import torch
+
+    return (f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}, {platform.system()}, "
+            f"torch {torch.__version__}")
+
+
+def measured_table(name: str, profile: str, measure: Callable[[], pd.DataFrame], remeasure: bool = False,
+                   float_format: str = "{:.4g}") -> pd.DataFrame:
+    """A machine-dependent table (a throughput, a speed, a timing): the committed one of ``profile``
+    as it is, so that a plain ``reproduce`` from unchanged records rewrites nothing; measured now
+    where ``remeasure`` is set or no table is committed, saved with the machine it ran on (column
+    ``measured on``)."""
+    csv = paths.results_dir(profile) / "tables" / f"{name}.csv"
+    if csv.exists() and not remeasure:
+        table = pd.read_csv(csv)
+        if "measured on" not in table:  # committed before the tables named their machine
+            table["measured on"] = "a machine not recorded"
+        return table
+    table = measure()
+    table["measured on"] = machine_name()
+    save_table(table, name, profile, float_format)
+    return table
 
 
 def save_table(table: pd.DataFrame, name: str, profile: str, float_format: str = "{:.4g}") -> Path:
