@@ -63,10 +63,11 @@ def check(policy) -> dict:
             "direct_reach": None if reach is None else reach[0]}
 
 
-def stage(learner: str, seed: int, steps: int, checkpoint: Path) -> tuple[object, float, float]:
-    """Train ``learner`` on to ``steps`` from its checkpoint: (its deterministic policy, the stage's
-    CPU seconds, the training's wall seconds so far)."""
+def stage(learner: str, seed: int, steps: int, checkpoint: Path, changes: dict) -> tuple[object, float, float]:
+    """Train ``learner`` (its values with ``changes``) on to ``steps`` from its checkpoint: (its
+    deterministic policy, the stage's CPU seconds, the training's wall seconds so far)."""
     method, overrides, _ = LEARNERS[learner]
+    overrides = {**overrides, **changes}
     started = time.process_time()
     if method.startswith("sb3_"):
         from reacher.learning.sb3_baseline import train_sb3
@@ -81,13 +82,14 @@ def stage(learner: str, seed: int, steps: int, checkpoint: Path) -> tuple[object
     return ActorPolicy(result.actor), time.process_time() - started, result.wall_time
 
 
-def time_to_reach(learner: str, seed: int, cap: float, every: int, scratch: Path) -> dict:
+def time_to_reach(learner: str, seed: int, cap: float, every: int, scratch: Path, changes: dict | None = None) -> dict:
     """Train in stages of ``every`` steps until the check passes or ``cap`` seconds of training are spent."""
-    checkpoint = scratch / f"{learner}-{seed}.pt"
+    changes = changes or {}
+    checkpoint = scratch / f"{learner}-{seed}-{abs(hash(json.dumps(changes, sort_keys=True)))}.pt"
     checks, steps, cpu = [], 0, 0.0
     while True:
         steps += every
-        policy, stage_cpu, wall_time = stage(learner, seed, steps, checkpoint)
+        policy, stage_cpu, wall_time = stage(learner, seed, steps, checkpoint, changes)
         cpu += stage_cpu
         result = {"steps": steps, "training_cpu_seconds": cpu, "training_wall_seconds": wall_time, **check(policy)}
         checks.append(result)
@@ -97,7 +99,7 @@ def time_to_reach(learner: str, seed: int, cap: float, every: int, scratch: Path
         reached = (result["direct_reach"] or 0.0) >= REACH_DIRECT and result["mean_steps"] <= REACH_STEPS
         if reached or cpu >= cap:
             best = min(checks, key=lambda c: c["mean_steps"])
-            return {"learner": learner, "seed": seed, "reached": reached,
+            return {"learner": learner, "seed": seed, "changes": changes, "reached": reached,
                     "seconds": cpu if reached else None, "steps": steps if reached else None,
                     "cap_seconds": cap, "best": best, "checks": checks}
 
@@ -108,21 +110,24 @@ def main() -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--cap", type=float, default=600.0, help="CPU seconds of training before a learner gives up")
     parser.add_argument("--check", type=int, default=None, help="steps between checks (default: per learner)")
+    parser.add_argument("--set", action="append", default=[], metavar='NAME=JSON',
+                        help="change one of the learners' hyperparameters, e.g. --set num_envs=128 (a scaling run)")
     parser.add_argument("--out", type=Path, default=paths.results_dir("quick") / "time_to_reach.json")
     args = parser.parse_args()
     torch.set_num_threads(1)  # one core, as the table says
+    changes = {name: json.loads(value) for name, value in (setting.split("=", 1) for setting in args.set)}
     rows = json.loads(args.out.read_text())["rows"] if args.out.exists() else []
-    done = {(row["learner"], row["seed"]) for row in rows}
+    done = {(row["learner"], row["seed"], json.dumps(row.get("changes", {}), sort_keys=True)) for row in rows}
     machine = {"cpu_count": os.cpu_count(), "platform": platform.platform(), "processor": platform.processor(),
                "torch": torch.__version__, "git_commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT,
                                                                        capture_output=True, text=True).stdout.strip()}
     with tempfile.TemporaryDirectory() as scratch:
         for learner in args.learners:
             for seed in args.seeds:
-                if (learner, seed) in done:
+                if (learner, seed, json.dumps(changes, sort_keys=True)) in done:
                     continue
                 started = time.time()
-                row = time_to_reach(learner, seed, args.cap, args.check or LEARNERS[learner][2], Path(scratch))
+                row = time_to_reach(learner, seed, args.cap, args.check or LEARNERS[learner][2], Path(scratch), changes)
                 rows.append({**row, "wall_seconds": time.time() - started})
                 paths.write_atomic(args.out, json.dumps({"machine": machine, "criterion": {
                     "direct_reach": REACH_DIRECT, "mean_steps": REACH_STEPS, "test_episodes": TEST_EPISODES,

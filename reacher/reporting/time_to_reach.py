@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -59,7 +60,7 @@ def time_to_reach_figure(benchmark: dict) -> plt.Figure:
     """Each seed's training seconds to reach (dots), or its cap where it did not (open markers)."""
     frame = pd.DataFrame(benchmark["rows"])
     learners = list(dict.fromkeys(frame["learner"]))
-    fig, ax = plt.subplots(figsize=(6.5, 0.45 * len(learners) + 1.2))
+    fig, ax = plt.subplots(figsize=(7.5, 0.5 * len(learners) + 1.6))
     for y, learner in enumerate(learners):
         runs = frame[frame["learner"] == learner]
         hit = runs[runs["reached"]]
@@ -69,10 +70,45 @@ def time_to_reach_figure(benchmark: dict) -> plt.Figure:
                    label="not within its cap" if len(missed) else None)
     ax.set_yticks(range(len(learners)), [LEARNER_LABELS.get(name, name) for name in learners])
     ax.set_xscale("log")
-    ax.set_xlabel("training CPU seconds (one core) until direct reach ≥ 70 % and mean steps ≤ 150")
+    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_ylim(-0.6, len(learners) - 0.4)
+    ax.set_xlabel("training CPU seconds on one core (log scale)")
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
-    ax.legend(unique.values(), unique.keys(), loc="lower right", fontsize=8)
-    ax.set_title(f"Time to reach ({benchmark['machine']['platform'].split('-')[0]}, one core each)")
+    ax.legend(unique.values(), unique.keys(), loc="upper center", bbox_to_anchor=(0.5, -0.35), ncol=2, fontsize=8)
+    criterion = benchmark.get("criterion", {})
+    ax.set_title(f"Time to reach: direct reach ≥ {criterion.get('direct_reach', 0.7):.0%} and mean steps ≤ "
+                 f"{criterion.get('mean_steps', 150):.0f}, one seed a dot\n({benchmark['machine']['cpu_count']} cores, "
+                 f"torch {benchmark['machine']['torch']}; profile quick's benchmark)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def scaling_figure(benchmark: dict, baseline_rows: dict | None = None) -> plt.Figure:
+    """The vectorised learner's CPU seconds to reach against the number of arms and against the batch
+    (one seed each; a run that did not reach within its cap drawn open at the cap). ``baseline_rows``,
+    the main benchmark, adds its default configuration (32 arms, batch 256)."""
+    from reacher.profiles import VECTOR_LEARNER
+
+    rows = [row for row in benchmark["rows"] if row["learner"] == "vectorised_ddpg"]
+    defaults = [row for row in (baseline_rows or {}).get("rows", []) if row["learner"] == "vectorised_ddpg"]
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2), sharey=True)
+    for ax, name, label in zip(axes, ("num_envs", "batch_size"), ("arms stepped as one batch", "batch size")):
+        points = [(row["changes"][name], row) for row in rows if name in row.get("changes", {})]
+        points += [(VECTOR_LEARNER[name], row) for row in defaults]
+        for value, row in sorted(points, key=lambda p: p[0]):
+            if row["reached"]:
+                ax.scatter(value, row["seconds"], color="C0", zorder=3)
+            else:
+                ax.scatter(value, row["cap_seconds"], facecolors="none", edgecolors="C3", zorder=3)
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xlabel(label)
+        ax.axvline(VECTOR_LEARNER[name], color="grey", lw=0.8, ls=":")
+    axes[0].set_ylabel("training CPU seconds to reach")
+    fig.suptitle("Vectorised DDPG: time to reach by arms and batch (filled: reached; open: not within the cap; "
+                 "dotted: the default)", fontsize=8)
     fig.tight_layout()
     return fig
