@@ -177,7 +177,7 @@ def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_say
         best = best or {"steps": steps, "success_rate": 0.95, "mean_steps": 120.0, "direct_reach": 0.8}
         return {"learner": learner, "seed": seed, "reached": seconds is not None, "seconds": seconds, "steps": steps,
                 "cap_seconds": 600.0, "best": best}
-    benchmark = {"machine": {"platform": "Linux-6.1-x86_64"}, "rows": [
+    benchmark = {"machine": {"platform": "Linux-6.1-x86_64", "cpu_count": 2, "torch": "2.13.0"}, "rows": [
         row("ddpg", 0, 400.0, 300_000), row("ddpg", 1, 200.0, 100_000), row("ddpg", 2, 300.0, 200_000),
         row("vectorised_ddpg", 0, 20.0, 600_000), row("vectorised_ddpg", 1, 40.0, 900_000),
         row("sb3_td3", 0, None, None, {"steps": 50_000, "success_rate": 0.46, "mean_steps": 570.0, "direct_reach": 0.3})]}
