@@ -84,10 +84,14 @@ def check_beyond_table(csv):
     from reacher.profiles import get_profile
 
     table = pd.read_csv(csv, keep_default_na=False).set_index("experiment")
-    extensions = [e.label for e in EXPERIMENTS.values() if e.thesis_section == "6.1, beyond the thesis"]
-    assert len(extensions) == 6 and set(extensions) <= set(table.index)
+    from reacher.experiments import run_specs
+
+    beyond = {e.label: name for name, e in EXPERIMENTS.items() if e.thesis_section == "6.1, beyond the thesis"}
+    extensions = list(beyond)
+    assert len(extensions) == 7 and set(extensions) <= set(table.index)
     assert (table.loc[extensions, "beyond the thesis"] == "yes").all()
-    assert (table.loc[extensions, "n"] == get_profile("smoke").physical_runs).all()
+    for label, name in beyond.items():  # every planned run of each is in its row
+        assert int(table.loc[label, "n"]) == len(run_specs(name, get_profile("smoke"))), label
     assert table.loc["DDPG baseline", "beyond the thesis"] == "no"
     best = float(table.loc[EXPERIMENTS["reference_constant"].label, "mean steps"])
     for label in extensions:
