@@ -389,7 +389,11 @@ def check_pixel_tables(tables):
     assert endtoend.loc["end-to-end asynchronous DDPG", "thesis protocol"] == "1 run (steps not stated), 500 test episodes"
     assert (endtoend["interval"] == "none (n = 1)").all() and endtoend["verdict"].str.startswith("one run, no interval").all()
     speed = pd.read_csv(tables / "pixelTrainingSpeed.csv")
-    assert len(speed) == 8 and (speed["steps/s"] > 0).all()
+    from reacher.learning.algorithms import ALGORITHMS
+
+    # every algorithm on frames, and those that also learn from states on states
+    assert len(speed) == sum(1 if learner.frames_only else 2 for learner in ALGORITHMS.values())
+    assert (speed["steps/s"] > 0).all()
     assert set(speed.query("observation == 'pixels'")["learner"]) == {
         "ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg", "shared_encoder_ddpg"}
 
