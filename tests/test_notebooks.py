@@ -395,7 +395,7 @@ def check_pixel_tables(tables):
     assert len(speed) == sum(1 if learner.frames_only else 2 for learner in ALGORITHMS.values())
     assert (speed["steps/s"] > 0).all()
     assert set(speed.query("observation == 'pixels'")["learner"]) == {
-        "ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg", "shared_encoder_ddpg"}
+        "ddpg", "drq_ddpg", "distributed_ddpg", "async_ddpg", "shared_encoder_ddpg", "vectorised_ddpg"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
