@@ -59,8 +59,8 @@ def results_block(root: Path | None = None) -> str:
         lines += ["Time to reach on one core (`bench/bench_time_to_reach.py`, "
                   f"{benchmark['machine']['platform']}):", ""]
         for _, row in reach.iterrows():
-            got = (f"median {row['median seconds']:.0f} s ({row['seconds (range)']} s)" if pd.notna(row["median seconds"])
-                   else f"not within {row['cap (s)']:.0f} s")
+            got = (f"median {row['median seconds']:.0f} CPU s ({row['seconds (range)']} s)" if pd.notna(row["median seconds"])
+                   else f"not within {row['cap (s)']:.0f} CPU s")
             lines.append(f"- {row['learner']}: {row['reached']} seeds reached, {got}")
         lines.append("")
     return "\n".join([*lines, END])
