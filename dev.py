@@ -2,7 +2,7 @@
 """Set up the project and run its main job or its tests, on a machine with only Python 3.11+ and pip.
 
     python3 dev.py reproduce [--profile quick] [--rerun] [--only 01]   # every notebook, in order
-    python3 dev.py test [pytest arguments]                             # the test suite
+    python3 dev.py test [pytest arguments]                             # ruff check, then the test suite
     python3 dev.py setup                                               # only the environment
 
 Each command first makes sure that ``.venv`` exists and holds exactly ``environment.txt`` and the
@@ -58,6 +58,11 @@ def main(argv: list[str]) -> int:
     if command == "reproduce":
         return subprocess.run([str(PYTHON), "-m", "reacher.reporting.notebooks", *rest], cwd=ROOT).returncode
     if command == "test":
+        # the linter first (seconds; its rules and files are in pyproject.toml): a finding fails the
+        # command before the long test run starts
+        linted = subprocess.run([str(PYTHON), "-m", "ruff", "check"], cwd=ROOT).returncode
+        if linted != 0:
+            return linted
         return subprocess.run([str(PYTHON), "-m", "pytest", *rest], cwd=ROOT).returncode
     return 0
 

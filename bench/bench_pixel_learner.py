@@ -48,4 +48,5 @@ if __name__ == "__main__":
     for name, layers in ENCODERS.items():
         ms = update_milliseconds(layers, args.updates)
         baseline = baseline or ms
-        print(f"{name:48s} {ms:7.1f} ms an update at batch {PIXEL_LEARNER['batch_size']}  ({ms / baseline:.2f} of the thesis')")
+        print(f"{name:48s} {ms:7.1f} ms an update at batch {PIXEL_LEARNER['batch_size']}  "
+              f"({ms / baseline:.2f} of the thesis')")

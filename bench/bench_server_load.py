@@ -83,7 +83,8 @@ def main() -> int:
         context = multiprocessing.get_context("spawn")
         with context.Pool(args.clients) as pool:
             started = time.monotonic()
-            pending = pool.starmap_async(run_client, [(server.address, args.env, i, args.steps) for i in range(args.clients)])
+            pending = pool.starmap_async(run_client,
+                                         [(server.address, args.env, i, args.steps) for i in range(args.clients)])
             try:
                 results = pending.get(args.timeout)
             except multiprocessing.TimeoutError:

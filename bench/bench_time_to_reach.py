@@ -94,7 +94,8 @@ def time_to_reach(learner: str, seed: int, cap: float, every: int, scratch: Path
         result = {"steps": steps, "training_cpu_seconds": cpu, "training_wall_seconds": wall_time, **check(policy)}
         checks.append(result)
         print(f"{learner} seed {seed}: {steps} steps, {cpu:.0f} CPU s ({wall_time:.0f} s wall): success "
-              f"{result['success_rate']:.2f}, mean steps {result['mean_steps']:.0f}, direct reach {result['direct_reach']}",
+              f"{result['success_rate']:.2f}, mean steps {result['mean_steps']:.0f}, "
+              f"direct reach {result['direct_reach']}",
               flush=True)
         reached = (result["direct_reach"] or 0.0) >= REACH_DIRECT and result["mean_steps"] <= REACH_STEPS
         if reached or cpu >= cap:

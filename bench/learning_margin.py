@@ -46,4 +46,5 @@ if __name__ == "__main__":
                            **overrides)
             learned = evaluate_actor(result.actor, episodes=EPISODES, seed=SEED)
             cells.append(f"{steps // 1000}k: {learned.success_rate:.3f} / {learned.mean_steps:.0f}")
-        print(f"{args.algorithm} seed {seed}: " + ", ".join(cells) + f"  ({time.monotonic() - started:.0f} s)", flush=True)
+        print(f"{args.algorithm} seed {seed}: " + ", ".join(cells) + f"  ({time.monotonic() - started:.0f} s)",
+              flush=True)

@@ -120,7 +120,8 @@ MUTATIONS: tuple[Mutation, ...] = (
              ("tests/test_dart_env.py",)),
     Mutation("dart-angle-wrap", "Dart angles wrapped into (-1, 1] by arctan2 instead of [-1, 1)",
              "reacher/envs/dart.py",
-             (("angles = (np.remainder(np.asarray(self.model.arm.getPositions()) + math.pi, 2 * math.pi) - math.pi) / math.pi",
+             (("angles = (np.remainder(np.asarray(self.model.arm.getPositions()) + math.pi, 2 * math.pi) - math.pi) "
+               "/ math.pi",
                "positions = np.asarray(self.model.arm.getPositions())\n"
                "        angles = np.arctan2(np.sin(positions), np.cos(positions)) / math.pi"),),
              ("tests/test_dart_env.py",)),
@@ -132,7 +133,8 @@ MUTATIONS: tuple[Mutation, ...] = (
               "tests/test_algorithm_parts.py")),
     Mutation("server-envs-per-connection", "one environment more per connection than the limit",
              "reacher/simulation/server.py",
-             (("if len(envs) >= self.limits.max_envs_per_connection or", "if len(envs) > self.limits.max_envs_per_connection or"),),
+             (("if len(envs) >= self.limits.max_envs_per_connection or",
+               "if len(envs) > self.limits.max_envs_per_connection or"),),
              SERVER_TESTS),
     Mutation("server-envs-in-all", "one environment more in all than the limit",
              "reacher/simulation/server.py",
@@ -140,36 +142,45 @@ MUTATIONS: tuple[Mutation, ...] = (
              SERVER_TESTS),
     Mutation("server-connections", "one connection fewer than the limit",
              "reacher/simulation/server.py",
-             (("if self._connections > self.limits.max_connections:", "if self._connections >= self.limits.max_connections:"),),
+             (("if self._connections > self.limits.max_connections:",
+               "if self._connections >= self.limits.max_connections:"),),
              SERVER_TESTS),
     Mutation("protocol-frame-size", "a frame of exactly the limit refused",
              "reacher/simulation/protocol.py",
              (("if length > max_bytes:", "if length >= max_bytes:"),),
              SERVER_TESTS),
-    Mutation("server-keeps-dead-worker", "the server reports a dead worker but keeps it, counted, in the connection's table",
+    Mutation("server-keeps-dead-worker",
+             "the server reports a dead worker but keeps it, counted, in the connection's table",
              "reacher/simulation/server.py",
-             (("            envs.pop(env_id, None)\n            self._env_count -= 1\n            raise ClientError(\"WorkerDied\"",
+             (("            envs.pop(env_id, None)\n            self._env_count -= 1\n"
+               "            raise ClientError(\"WorkerDied\"",
                "            raise ClientError(\"WorkerDied\""),),
              SERVER_TESTS),
     Mutation("server-generic-worker-death", "the server lets a dead worker through as an anonymous error",
              "reacher/simulation/server.py",
-             (("        except WorkerDiedError as error:\n            envs.pop(env_id, None)\n            self._env_count -= 1\n"
+             (("        except WorkerDiedError as error:\n            envs.pop(env_id, None)\n"
+               "            self._env_count -= 1\n"
                "            raise ClientError(\"WorkerDied\", str(error)) from None\n",
                ""),),
              SERVER_TESTS),
     Mutation("async-env-swallows-death", "AsyncEnvironment answers a dead worker's call with None instead of raising",
              "reacher/simulation/async_environment.py",
-             (("                except (EOFError, ConnectionResetError) as error:\n                    raise self._died() from error",
-               "                except (EOFError, ConnectionResetError):\n                    status, payload = \"ok\", None"),
-              ("            if self.process.sentinel in ready or not self.process.is_alive():\n                raise self._died()",
+             (("                except (EOFError, ConnectionResetError) as error:\n"
+               "                    raise self._died() from error",
+               "                except (EOFError, ConnectionResetError):\n"
+               "                    status, payload = \"ok\", None"),
+              ("            if self.process.sentinel in ready or not self.process.is_alive():\n"
+               "                raise self._died()",
                "            if self.process.sentinel in ready or not self.process.is_alive():\n"
                "                status, payload = \"ok\", None\n                break")),
              ("tests/test_parallel.py", "tests/test_server_promises.py")),
     Mutation("server-reward-float32", "the server sends the reward rounded to float32",
              "reacher/simulation/server.py",
-             (('return ({"ok": True, "reward": float(reward),', 'return ({"ok": True, "reward": float(np.float32(reward)),'),),
+             (('return ({"ok": True, "reward": float(reward),',
+               'return ({"ok": True, "reward": float(np.float32(reward)),'),),
              SERVER_TESTS),
-    Mutation("server-stop-race", "a leaving connection's handler is forgotten by stop() before its environments are freed",
+    Mutation("server-stop-race",
+             "a leaving connection's handler is forgotten by stop() before its environments are freed",
              "reacher/simulation/server.py",
              (("            for env in envs.values():\n                await self._release(env)\n"
                "            # only now: a stop() that comes while the environments are being freed waits for this\n"
@@ -256,7 +267,8 @@ def main() -> int:
             status, failing, seconds = run_tests(tree, mutation.tests)
             if status == 0:
                 survivors.append(mutation.name)
-            verdict = "SURVIVED" if status == 0 else "caught by " + ", ".join(failing or [f"pytest exit status {status}"])
+            verdict = ("SURVIVED" if status == 0
+                       else "caught by " + ", ".join(failing or [f"pytest exit status {status}"]))
             print(f"- {mutation.name} ({mutation.description}; {seconds:.0f} s): {verdict}", flush=True)
         print(f"{len(chosen) - len(survivors)} of {len(chosen)} mutations caught"
               + (f"; survivors: {', '.join(survivors)}" if survivors else ""))

@@ -31,6 +31,15 @@ def results_dir(profile: str) -> Path:
     return path
 
 
+def memories_dir() -> Path:
+    """``results/memories/``: the random-action memories, one folder per :class:`MemorySpec` name,
+    shared by every profile (a memory's name says all it holds, so quick and full read one copy),
+    created on demand. Caches regenerated from their seeds, never committed."""
+    path = output_root() / "results" / "memories"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def figures_dir(profile: str = "quick") -> Path:
     """``figures/`` for the quick profile (the committed figures the README shows), ``figures/<profile>/``
     for the others (so that a smoke or full run never overwrites them), created on demand."""

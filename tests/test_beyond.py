@@ -113,7 +113,8 @@ def test_an_sb3_training_resumes_from_its_checkpoint_and_keeps_its_record(method
     assert (resumed.action_noise is not None) == (method == "sb3_td3")  # TD3's N(0, 0.1) comes back with it
     assert longer.iloc[:len(record)].equals(record) and 600 < longer["step"].iloc[len(record)] <= 700
     assert load_checkpoint(tmp_path / "run.pt")["step"] == 900
-    with pytest.raises(ValueError, match=f"written by {method} on reacher/PlanarReacher-v0, not {method} on Pendulum-v1"):
+    with pytest.raises(ValueError,
+                       match=f"written by {method} on reacher/PlanarReacher-v0, not {method} on Pendulum-v1"):
         train_sb3(method, "Pendulum-v1", 1200, checkpoint=tmp_path / "run.pt", progress=False)
     assert not list(tmp_path.glob("SB3-*"))  # a learn() per checkpoint, and no logger folder
 

@@ -54,7 +54,8 @@ def test_batched_reacher_on_cuda_equals_the_cpu():
 
 def test_baseline_update_on_cuda_equals_the_cpu():
     hp = get_hyperparameters()
-    cpu, gpu = DDPG("reacher/PlanarReacher-v0", hp, seed=0, device="cpu"), DDPG("reacher/PlanarReacher-v0", hp, seed=0, device="cuda")
+    cpu, gpu = (DDPG("reacher/PlanarReacher-v0", hp, seed=0, device="cpu"),
+                DDPG("reacher/PlanarReacher-v0", hp, seed=0, device="cuda"))
     for a, b in zip(cpu.actor.parameters(), gpu.actor.parameters()):  # same seed, same initial weights
         torch.testing.assert_close(a, b.cpu(), rtol=0, atol=0)
     cpu.step = gpu.step = 1  # past the actor's delay, so that the actor is updated too

@@ -82,7 +82,8 @@ def test_reset_state_and_reward():
 def fingertip_by_hand(angles: np.ndarray) -> np.ndarray:
     """The fingertip of reacher2d from its joint angles: links of 0.1 and 0.11 (0.21 in all)."""
     total = angles[0] + angles[1]
-    return np.array([0.1 * math.cos(angles[0]) + 0.11 * math.cos(total), 0.1 * math.sin(angles[0]) + 0.11 * math.sin(total)])
+    return np.array([0.1 * math.cos(angles[0]) + 0.11 * math.cos(total),
+                     0.1 * math.sin(angles[0]) + 0.11 * math.sin(total)])
 
 
 @pytest.mark.parametrize("angles, velocities, action", [

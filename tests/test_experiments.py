@@ -150,9 +150,11 @@ def test_a_profile_with_a_cost_limit_computes_only_the_runs_within_it(output, ca
     assert len(records["reference_jacobian"]) == 1  # priced at seconds: computed
     assert records["physical_ddpg"] == [] and records["reference_random"] == []
     message = capsys.readouterr().out
-    hours = protocol_cost("quick", limited, ["physical_ddpg"]).set_index("experiment").loc["physical_ddpg", "core-hours"]
+    hours = (protocol_cost("quick", limited, ["physical_ddpg"]).set_index("experiment")
+             .loc["physical_ddpg", "core-hours"])
     assert hours > 2  # two runs of 1.6 M steps at the quick runs' rate (about 0.009 core-seconds a step)
-    assert f"physical_ddpg: 2 runs, ≈ {hours:.1f} core-hours" in message and "reference_random: 1 run, cost not measured" in message
+    assert (f"physical_ddpg: 2 runs, ≈ {hours:.1f} core-hours" in message
+            and "reference_random: 1 run, cost not measured" in message)
     assert "python -m reacher.experiments run physical_ddpg reference_random --profile smoke" in message
     asked = run_experiments(["reference_random"], limited, progress=False, core_hours=math.inf)
     assert len(asked["reference_random"]) == 1
@@ -225,13 +227,15 @@ def test_a_records_scores_are_its_actors_on_its_test_seeds(output, one_thread):
 def test_a_runs_key_covers_every_hyperparameter():
     base = run_specs("physical_ddpg", SMOKE)[0]
     # every field, less those added since the first records while at their default (their keys stay)
-    assert base.config["hyperparameters"] == {name: value for name, value in dataclasses.asdict(Hyperparameters()).items()
+    assert base.config["hyperparameters"] == {name: value
+                                              for name, value in dataclasses.asdict(Hyperparameters()).items()
                                               if name not in ADDED_HYPERPARAMETERS}
     for change in (("gamma", 0.99), ("stored_action", "clipped"), ("actor_hidden", (64, 64)), ("schedule", "lockstep")):
         changed = Experiment("physical_ddpg", "DDPG baseline", "ddpg", hyperparameters=(change,))
         assert run_specs(changed, SMOKE)[0].key != base.key, change
     cell = run_specs("ablation_async_ddpg_linear", SMOKE)[0].config
-    assert (cell["workers"], cell["hyperparameters"]["workers"], cell["steps"]) == (SMOKE.ablation_workers,) * 2 + (SMOKE.ablation_steps,)
+    assert ((cell["workers"], cell["hyperparameters"]["workers"], cell["steps"])
+            == (SMOKE.ablation_workers,) * 2 + (SMOKE.ablation_steps,))
     assert (cell["hyperparameters"]["actor_output"], cell["hyperparameters"]["ou_reset"]) == ("linear", "zero")
 
 
@@ -262,7 +266,8 @@ def test_bootstrap_interval_and_score_summary():
     table = score_summary(scores, thesis.PHYSICAL_STATES, {"DDPG baseline": "3 runs"}).set_index("experiment")
     row = table.loc["DDPG baseline"]
     assert (row["n"], row["mean"], row["max"], row["min"], row["mean steps"]) == (3, 50.0, 80.0, 20.0, 600.0)
-    assert row["SD"] == pytest.approx(30.0) and (row["interval"], row["low"], row["high"]) == ("range (n < 5)", 20.0, 80.0)
+    assert (row["SD"] == pytest.approx(30.0)
+            and (row["interval"], row["low"], row["high"]) == ("range (n < 5)", 20.0, 80.0))
     assert (row["thesis mean"], row["thesis SD"], row["protocol"]) == (49.40, 45.49, "3 runs")
     assert np.isnan(table.loc["Jacobian controller", "thesis mean"]) and table.loc["Jacobian controller", "SD"] == 0.0
 
@@ -277,7 +282,8 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     assert permutation_p_value([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(2 / 252)
     assert permutation_p_value([1, 2, 3], [1, 2, 3]) == 1.0
     spread = [0.0, 10.0, 20.0, 30.0, 40.0]
-    assert detectable_difference(spread, spread) == pytest.approx(2.8016 * np.std(spread, ddof=1) * np.sqrt(0.4), rel=1e-4)
+    assert detectable_difference(spread, spread) == pytest.approx(2.8016 * np.std(spread, ddof=1) * np.sqrt(0.4),
+                                                                  rel=1e-4)
 
     def record(policy, seed: int) -> dict:
         evaluation = evaluate_policy(policy, episodes=50, seed=seed)

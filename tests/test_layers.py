@@ -93,7 +93,8 @@ def test_no_import_circle():
 
 
 def test_no_module_above_500_lines_and_at_most_8_on_the_top_floor():
-    long = {str(p.relative_to(paths.ROOT)): n for p in PACKAGE.rglob("*.py") if (n := len(p.read_text().splitlines())) > 500}
+    long = {str(p.relative_to(paths.ROOT)): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > 500}
     assert not long, long
     top = sorted(p.name for p in PACKAGE.glob("*.py"))
     assert len(top) <= 8, top

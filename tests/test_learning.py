@@ -44,8 +44,9 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   mean steps or more below the best corner (the process schedule's quick runs: 1 and 1 of 5).
   A test of one seed would pass or fail for ever by the seed's choice, and one of several seeds
   at 2–3 minutes each would still fail in about 2 of 5 runs of CI (distributed, 4 seeds: 0.8⁴)
-  or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the thesis' 1 600 000 steps (results/full/) the five distributed runs
-  tested 81–198 mean steps (seed 0's best corner: 725), and of the five asynchronous runs three
+  or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the
+  thesis' 1 600 000 steps (results/full/) the five distributed runs tested 81–198 mean steps (seed
+  0's best corner: 725), and of the five asynchronous runs three
   reached (122, 149, 351 mean steps) and two ended at the corner (+1, +1) (seeds 0 and 3: 727 and 665): even
   at the thesis' budget one asynchronous seed in 2.5 fails such a bar, and the distributed
   variant's budget that reliably beats the corners lies between 200 000 and 1 600 000 steps, at
@@ -101,7 +102,8 @@ def beats_the_random_policy_clearly(learned: Evaluation, references: dict[str, E
 
 def outcome(seed: int, learned: Evaluation, references: dict[str, Evaluation]) -> str:
     return (f"seed {seed}: success {learned.success_rate:.3f}, mean steps {learned.mean_steps:.1f} "
-            f"(best constant {references['best constant'].mean_steps:.1f}, random {references['random'].mean_steps:.1f}, "
+            f"(best constant {references['best constant'].mean_steps:.1f}, "
+            f"random {references['random'].mean_steps:.1f}, "
             f"corners {', '.join(f'{e.mean_steps:.0f}' for n, e in references.items() if n.startswith('corner'))})")
 
 
@@ -110,7 +112,8 @@ def test_the_references_are_what_the_bars_assume(references):
     assert references["random"].success_rate < 0.1
     for bar in (beats_every_corner_and_the_random_policy, beats_the_random_policy_clearly):
         assert not bar(references["random"], references)
-        assert not bar(references["corner (1.0, -1.0)"], references) and not bar(references["corner (-1.0, 1.0)"], references)
+        assert (not bar(references["corner (1.0, -1.0)"], references)
+                and not bar(references["corner (-1.0, 1.0)"], references))
         assert bar(references["best constant"], references)
     assert all(not beats_every_corner_and_the_random_policy(references[f"corner {c}"], references) for c in CORNERS)
     assert references["best constant"].success_rate > 0.85 and references["best constant"].mean_steps < 450

@@ -131,10 +131,12 @@ def test_every_committed_record_is_found_under_its_key():
 
 def test_the_runner_gives_a_lockstep_run_one_core_and_the_full_profile_uses_it():
     quick, full = get_profile("quick"), get_profile("full")
-    (processes,), (lockstep,) = run_specs("physical_async_ddpg", quick)[:1], run_specs("physical_async_ddpg_lockstep", quick)[:1]
+    (processes,), (lockstep,) = (run_specs("physical_async_ddpg", quick)[:1],
+                                 run_specs("physical_async_ddpg_lockstep", quick)[:1])
     assert (processes.cores, lockstep.cores) == (16, 1)
     assert lockstep.config["hyperparameters"]["schedule"] == "lockstep" and processes.key != lockstep.key
-    for name in ("physical_distributed_ddpg", "physical_async_ddpg", "endtoend_async_ddpg", "endtoend_distributed_ddpg"):
+    for name in ("physical_distributed_ddpg", "physical_async_ddpg", "endtoend_async_ddpg",
+                 "endtoend_distributed_ddpg"):
         spec = run_specs(name, full, device="cuda")[0]
         assert spec.config["hyperparameters"]["schedule"] == "lockstep" and spec.cores == 1, name
         assert spec.config["device"] == "cuda"  # one process can use a GPU; worker processes cannot

@@ -172,10 +172,12 @@ def check_schedule_throughput(csv):
     assert len(table) == 8 and set(table["schedule"]) == {"processes", "lockstep"}
     assert (table.loc[table["schedule"] == "lockstep", "cores"] == 1).all()
     assert (table["steps/s (whole run)"] > 0).all()
-    assert table["per core (whole run)"].tolist() == pytest.approx((table["steps/s (whole run)"] / table["cores"]).tolist())
+    assert table["per core (whole run)"].tolist() == pytest.approx(
+        (table["steps/s (whole run)"] / table["cores"]).tolist())
     for (_, _), pair in table.groupby(["algorithm", "observation"]):
         rate = pair.set_index("schedule")["per core (whole run)"]
-        assert pair["speedup per core (whole run)"].tolist() == pytest.approx([rate["lockstep"] / rate["processes"]] * 2)
+        assert pair["speedup per core (whole run)"].tolist() == pytest.approx(
+            [rate["lockstep"] / rate["processes"]] * 2)
 
 
 def check_schedule_comparison(csv):
@@ -195,7 +197,8 @@ def check_schedule_comparison(csv):
                           "physical_async_ddpg_lockstep"], table.to_dict("records")):
         records = load_records(name, in_processes)
         assert row["n"] == len(records) == 2
-        assert row["success %"] == pytest.approx(100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
+        assert row["success %"] == pytest.approx(
+            100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
         assert all(r["config"]["hyperparameters"].get("schedule", "processes") == row["schedule"] for r in records)
         if row["schedule"] == "lockstep":
             assert 0 <= row["success p"] <= 1
@@ -240,9 +243,11 @@ def check_physical_states_table(csv):
     assert table["protocol"].str.len().gt(0).all() and table["verdict"].str.len().gt(0).all()
     reach = table["direct reach"]  # a number where the records keep each episode's steps, else "not recorded"
     assert (table.loc[corners, "runs at a corner"] == "1 of 1").all() and (reach[corners].astype(float) == 0).all()
-    assert float(reach["Jacobian controller"]) == 100 and table.loc["inverse model, Dart", "runs at a corner"] == "not checked"
+    assert (float(reach["Jacobian controller"]) == 100
+            and table.loc["inverse model, Dart", "runs at a corner"] == "not checked")
     assert table.loc["DDPG baseline", "thesis protocol"] == "15 runs × 1.6 M steps, 100 test episodes"
-    assert table.loc["DDPG baseline", "thesis mean"] == 49.40 and table.loc["inverse model, Dart", "thesis mean"] == 99.00
+    assert (table.loc["DDPG baseline", "thesis mean"] == 49.40
+            and table.loc["inverse model, Dart", "thesis mean"] == 99.00)
     assert table.loc["Jacobian controller", "mean"] > table.loc["uniformly random policy", "mean"]
 
 
@@ -286,7 +291,8 @@ def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path
     assert len(raw) == sum(len(r["tests"]) for runs in records.values() for r in runs)
 
 
-def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and_computes_nothing(tmp_path, monkeypatch):
+def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and_computes_nothing(
+        tmp_path, monkeypatch):
     """``records_or_quick`` at full, where one of two experiments has full runs and the other none
     (hours each, beyond what a notebook starts unasked): both come from the quick profile, which it
     returns, and no record is written; where every experiment has its runs, the profile's own."""
@@ -305,7 +311,8 @@ def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and
     assert shown.name == "quick" and sorted(tmp_path.glob("results/*/*/*.json")) == before
     assert {name: {r["profile"] for r in runs} for name, runs in records.items()} == {
         "physical_ddpg": {"quick"}, "physical_async_ddpg": {"quick"}}
-    assert len(records["physical_async_ddpg"]) == len(list((tmp_path / "results/quick/physical_async_ddpg").glob("*.json")))
+    assert len(records["physical_async_ddpg"]) == len(
+        list((tmp_path / "results/quick/physical_async_ddpg").glob("*.json")))
     records, shown = records_or_quick(["physical_ddpg"], full, progress=False)
     assert shown is full and {r["profile"] for r in records["physical_ddpg"]} == {"full"}
 
@@ -320,7 +327,8 @@ def test_a_section_without_runs_it_may_not_compute_names_them(tmp_path, monkeypa
     from reacher.reporting.notebooks import records_or_quick
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
-    shutil.copytree(paths.ROOT / "results" / "quick" / "physical_ddpg", tmp_path / "results" / "quick" / "physical_ddpg",
+    shutil.copytree(paths.ROOT / "results" / "quick" / "physical_ddpg",
+                    tmp_path / "results" / "quick" / "physical_ddpg",
                     ignore=shutil.ignore_patterns("checkpoints"))
     before = sorted(tmp_path.glob("results/*/*/*.json"))
     for profile in (get_profile("quick", unasked_core_hours=0.001), get_profile("full")):
@@ -343,7 +351,8 @@ def check_hybrid_tables(tables):
     hybrid = hybrid[hybrid["verdict"] != "reference"]
     assert len(hybrid) == 7 and (hybrid["n"] == smoke.pretrain_runs * smoke.hybrid_runs).all()
     assert hybrid[["mean", "SD", "max", "min", "low", "high", "mean steps"]].notna().all().all()
-    assert hybrid["protocol"].str.startswith(f"{smoke.pretrain_runs} pretraining of {smoke.pretrain_batches:,} batches").all()
+    assert hybrid["protocol"].str.startswith(
+        f"{smoke.pretrain_runs} pretraining of {smoke.pretrain_batches:,} batches").all()
     assert hybrid["thesis protocol"].str.startswith("2 pretrainings of 100,000 batches").all()
     assert hybrid["runs at a corner"].str.endswith(f" of {smoke.pretrain_runs * smoke.hybrid_runs}").all()
     assert hybrid.loc["autoencoder w. physical states, background no", "thesis max"] == 90
@@ -351,7 +360,8 @@ def check_hybrid_tables(tables):
     raw = pd.read_csv(tables / "rawScoresHybrid.csv")
     assert len(raw) == 7 and raw["thesis"].str.count(",").eq(5).all()
     errors = pd.read_csv(tables / "statePredictionErrors.csv")
-    assert len(errors) == 7 and errors[["shoulder error °", "elbow error °", "target error (reach)"]].notna().all().all()
+    assert (len(errors) == 7
+            and errors[["shoulder error °", "elbow error °", "target error (reach)"]].notna().all().all())
     assert errors.query("kind == 'autoencoder'")["reconstruction MSE"].notna().all()
     speed = pd.read_csv(tables / "encodedTrainingSpeed.csv")
     assert list(speed["observation"]) == ["physical states", "encoded pixels"] and (speed["steps/s"] > 0).all()
@@ -380,14 +390,17 @@ def check_pixel_tables(tables):
     for model, error, yardstick in [("full autoencoder", "reconstruction MSE", "mean frame's MSE"),
                                     ("full autoencoder, Dart", "reconstruction MSE", "mean frame's MSE"),
                                     ("inverse model on pixels", "action MSE", "no action's MSE"),
-                                    ("forward model on the full autoencoder's code", "next code MSE", "unchanged code's MSE")]:
+                                    ("forward model on the full autoencoder's code", "next code MSE",
+                                     "unchanged code's MSE")]:
         assert errors.loc[model, [error, yardstick]].notna().all(), model
     assert errors.loc["variational autoencoder", ["KL per frame", "active code units"]].notna().all()
     endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment").drop(references)
     assert len(endtoend) == 4 and (endtoend["n"] == smoke.endtoend_runs).all()
     assert endtoend.loc["end-to-end asynchronous DDPG", "thesis mean"] == 87
-    assert endtoend.loc["end-to-end asynchronous DDPG", "thesis protocol"] == "1 run (steps not stated), 500 test episodes"
-    assert (endtoend["interval"] == "none (n = 1)").all() and endtoend["verdict"].str.startswith("one run, no interval").all()
+    assert (endtoend.loc["end-to-end asynchronous DDPG", "thesis protocol"]
+            == "1 run (steps not stated), 500 test episodes")
+    assert ((endtoend["interval"] == "none (n = 1)").all()
+            and endtoend["verdict"].str.startswith("one run, no interval").all())
     speed = pd.read_csv(tables / "pixelTrainingSpeed.csv")
     from reacher.learning.algorithms import ALGORITHMS
 
@@ -407,7 +420,8 @@ def test_notebook_is_committed_without_outputs_and_has_a_parameters_cell(path):
     tagged = [cell for cell in code if "parameters" in cell.get("metadata", {}).get("tags", [])]
     assert len(tagged) == 1 and "profile = " in "".join(tagged[0]["source"])
     # JupyterLab opens it on this clone's kernel, the one dev.py registers inside .venv
-    assert notebook["metadata"]["kernelspec"]["name"] == "reacher", f"{path.name} names kernel {notebook['metadata']['kernelspec']}"
+    assert notebook["metadata"]["kernelspec"]["name"] == "reacher", \
+        f"{path.name} names kernel {notebook['metadata']['kernelspec']}"
 
 
 def test_unknown_parameter_or_profile_is_a_clear_error():

@@ -78,7 +78,8 @@ def test_a_resumed_parallel_run_goes_on_from_its_checkpoint(tmp_path):
     assert resumed.record.iloc[:kept]["step"].tolist() == [row[4] for row in before["records"]]
     assert (resumed.record.iloc[kept:]["step"] > before["step"]).all() and len(resumed.record) > kept
     # Adam goes on counting from the checkpoint's state: restored, not started again
-    assert adam_steps(after["networks"]["critic_optimizer"]) == {after["updates"]} and after["updates"] > before["updates"]
+    assert (adam_steps(after["networks"]["critic_optimizer"]) == {after["updates"]}
+            and after["updates"] > before["updates"])
     # a run resumed at its final step trains no more and returns the checkpoint's actor exactly
     again = train("distributed_ddpg", steps=3000, seed=2, workers=2, max_episode_steps=100, checkpoint=checkpoint,
                   progress=False, device="cpu")
@@ -163,7 +164,8 @@ def test_a_linear_actor_is_clipped_where_it_acts_and_stored_unclipped_when_asked
 
 
 def test_the_diagnostics_tell_a_corner_from_a_reach_and_a_knowing_critic_from_a_blind_one():
-    from reacher.learning.algorithms.diagnostics import actor_saturation, critic_sign_agreement, probe_states, reward_gradient
+    from reacher.learning.algorithms.diagnostics import (actor_saturation, critic_sign_agreement, probe_states,
+                                                         reward_gradient)
     from reacher.learning.networks import Actor, Critic
 
     torch.manual_seed(0)

@@ -48,7 +48,8 @@ def test_the_pixel_learner_resumes_exactly_and_its_networks_move(tmp_path, one_t
     split = int(straight.record["step"].iloc[1])  # where the second episode ended, past the warm-up
     assert 100 < split < 300
     checkpoint = tmp_path / "learner.pt"
-    train("shared_encoder_ddpg", PIXELS, steps=split, seed=1, progress=False, device="cpu", checkpoint=checkpoint, **short)
+    train("shared_encoder_ddpg", PIXELS, steps=split, seed=1, progress=False, device="cpu", checkpoint=checkpoint,
+          **short)
     resumed = train("shared_encoder_ddpg", PIXELS, steps=300, seed=1, progress=False, device="cpu",
                     checkpoint=checkpoint, **short)
     columns = ["episode", "success", "return", "length", "step"]
@@ -162,4 +163,5 @@ def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, o
     assert [{k: v for k, v in p.items() if k != clock} for p in resumed["diagnostics"]["curve"]] == [
         {k: v for k, v in point.items() if k != clock}]
     for stage in ("early", "final"):
-        assert {"saturated_share", "action_spread", "action_sd", "constant", "sign_agreement"} <= set(straight["diagnostics"][stage])
+        assert ({"saturated_share", "action_spread", "action_sd", "constant", "sign_agreement"}
+                <= set(straight["diagnostics"][stage]))

@@ -112,7 +112,8 @@ def test_the_baseline_learns_from_frames_and_resumes_exactly(tmp_path, one_threa
     for a, b in zip(straight.actor.parameters(), resumed.actor.parameters()):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
     fresh = train("ddpg", "reacher/PixelPlanarReacher-v0", steps=100, seed=1, progress=False, device="cpu", **short)
-    moved = max(float((a - b).detach().abs().max()) for a, b in zip(straight.actor.parameters(), fresh.actor.parameters()))
+    moved = max(float((a - b).detach().abs().max())
+                for a, b in zip(straight.actor.parameters(), fresh.actor.parameters()))
     assert moved > 1e-4  # 200 updates changed the actor
 
 

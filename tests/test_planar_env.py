@@ -54,7 +54,8 @@ def test_reward_sign_and_bounds_over_random_transitions():
         _, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
         rewards.append(reward)
         changes.append(before - info["distance"])
-        np.testing.assert_allclose(reward, math.exp(-info["distance"]) * (before - info["distance"]) / MAX_DISTANCE_CHANGE)
+        np.testing.assert_allclose(reward,
+                                   math.exp(-info["distance"]) * (before - info["distance"]) / MAX_DISTANCE_CHANGE)
         if terminated or truncated:
             env.reset()
     rewards, changes = np.array(rewards), np.array(changes)
@@ -162,7 +163,8 @@ def test_malformed_action_raises_clear_error(action, message):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"observation": "rgb"}, "observation='rgb'"), ({"renderer": "opengl", "observation": "pixels"}, "renderer='opengl'"),
+    ({"observation": "rgb"}, "observation='rgb'"),
+    ({"renderer": "opengl", "observation": "pixels"}, "renderer='opengl'"),
     ({"max_episode_steps": 0}, "max_episode_steps=0"), ({"render_mode": "human"}, "render_mode='human'"),
 ])
 def test_bad_constructor_arguments_raise(kwargs, message):

@@ -109,7 +109,8 @@ def test_the_thesis_comparison_tells_the_profiles_apart_and_draws_the_reference_
 
 
 def test_the_ablation_figure_says_n_in_words_and_keeps_its_legend_off_the_points():
-    runs = pd.DataFrame({"variant": ["async_ddpg"] * 2, "cell": ["as landed", "as landed"], "mean_steps": [700.0, 650.0],
+    runs = pd.DataFrame({"variant": ["async_ddpg"] * 2, "cell": ["as landed", "as landed"],
+                         "mean_steps": [700.0, 650.0],
                          "at corner": [True, False], "early agreement": [0.5, 0.52], "agreement": [0.55, 0.6],
                          "early step": [2000, 2000]})
     figure = plots.ablation_figure(runs, {"random policy": 943.0})

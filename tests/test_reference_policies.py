@@ -36,7 +36,8 @@ def test_evaluation_is_reproducible_and_each_env_plays_its_share():
 def test_a_corner_actor_is_recognised_by_its_scores_and_nothing_else_is():
     def test_of(policy, seed=7):
         result = evaluate_policy(policy, episodes=200, seed=seed)
-        return {"episodes": 200, "test_seed": seed, "success_rate": result.success_rate, "mean_steps": result.mean_steps}
+        return {"episodes": 200, "test_seed": seed, "success_rate": result.success_rate,
+                "mean_steps": result.mean_steps}
 
     assert matching_corner(test_of(ConstantPolicy((1.0, -1.0)))) == (1.0, -1.0)
     assert matching_corner(test_of(ConstantPolicy((-1.0, -1.0)))) == (-1.0, -1.0)

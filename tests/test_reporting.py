@@ -42,8 +42,10 @@ def test_wall_time_table_says_each_rows_cores_and_speed_up_over_the_baseline():
     assert table.loc["DDPG baseline", "SD (s)"] == pytest.approx(np.std([100, 120], ddof=1))
     assert table.loc["asynchronous DDPG", "speed-up over the baseline"] == pytest.approx(5.5)
     assert table.loc["asynchronous DDPG", "cores used"] == 2 and table.loc["distributed DDPG", "cores used"] == 1
-    assert table.loc["distributed DDPG", "schedule"] == "lockstep" and table.loc["asynchronous DDPG", "schedule"] == "processes"
-    assert table.loc["asynchronous DDPG", "thesis speed-up"] == "> 5" and pd.isna(table.loc["asynchronous DDPG", "SD (s)"])
+    assert (table.loc["distributed DDPG", "schedule"] == "lockstep"
+            and table.loc["asynchronous DDPG", "schedule"] == "processes")
+    assert (table.loc["asynchronous DDPG", "thesis speed-up"] == "> 5"
+            and pd.isna(table.loc["asynchronous DDPG", "SD (s)"]))
 
 
 def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
@@ -60,7 +62,8 @@ def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
         return {"n": n, "mean": mean, "low": low, "high": high, "runs at a corner": f"{at_corner} of {n}",
                 "mean steps": steps, CONSTANT_COLUMN: "not diagnosed" if constant is None else f"{constant} of {n}"}
 
-    assert verdict(row(5, 38.4, 30.2, 47.2, 1), random, corners, 74.67, best) == "1 of 5 runs at a corner; at a corner's level"
+    assert verdict(row(5, 38.4, 30.2, 47.2, 1), random, corners, 74.67, best) == (
+        "1 of 5 runs at a corner; at a corner's level")
     assert verdict(row(3, 11.7, 10.0, 13.0, 0), random, corners, 9.17, best) == "at the random policy's level"
     assert verdict(row(5, 73.4, 53.8, 85.4, 1), random, corners, 49.4, best) == (
         "1 of 5 runs at a corner; above every corner's level; above the thesis'")
@@ -72,7 +75,8 @@ def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
         "above every corner's level; above the thesis'")
     assert verdict(row(5, 90.0, 85.0, 95.0, 0, steps=150.0, constant=2), random, corners, 49.4, best) == (
         "2 of 5 runs acting as a constant; above every corner's level; above the thesis'")
-    assert verdict(row(3, 93.0, 92.0, 94.0, 0, constant=3), random, corners, 49.4, best) == "every run acts as a constant"
+    assert verdict(row(3, 93.0, 92.0, 94.0, 0, constant=3), random, corners, 49.4, best) == (
+        "every run acts as a constant")
     assert verdict(row(3, 60.0, 50.0, 70.0, 0), random, corners, 60.0) == (
         "above every corner's level; the interval holds the thesis' mean")
     assert verdict(row(3, 28.0, 25.0, 30.0, 0), random, corners, None) == "between the corners' levels"
@@ -113,7 +117,8 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
                 "mean_steps": float(steps.mean()), "mean_return": 0.0}
         if keep_steps:
             test |= {"episode_steps": steps.tolist(), "episode_successes": successes.tolist()}
-        return {"label": label, "run": seed, "seed": seed, "config": {"env_id": "reacher/PlanarReacher-v0"}, "tests": [test]}
+        return {"label": label, "run": seed, "seed": seed, "config": {"env_id": "reacher/PlanarReacher-v0"},
+                "tests": [test]}
 
     records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0), run("spin", JacobianPolicy(), 1)],
                "reach": [run("reach", JacobianPolicy(), 2)], "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}
@@ -124,7 +129,8 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
     assert scores.loc[0, "direct reach"] == 0.0 and scores.loc[2, "direct reach"] == 100.0
     table = score_summary(scores).set_index("experiment")
     assert table.loc["spin", "runs at a corner"] == "1 of 2" and table.loc["reach", "runs at a corner"] == "0 of 1"
-    assert table.loc["spin", "runs acting as a constant"] == "1 of 2" and table.loc["reach", "runs acting as a constant"] == "0 of 1"
+    assert (table.loc["spin", "runs acting as a constant"] == "1 of 2"
+            and table.loc["reach", "runs acting as a constant"] == "0 of 1")
     assert table.loc["old", "runs acting as a constant"] == "not diagnosed"
     assert table.loc["reach", "direct reach"] == 100.0 and table.loc["old", "direct reach"] == NOT_RECORDED
     assert table.loc["spin", "direct reach"] == pytest.approx(50.0)
@@ -141,7 +147,8 @@ def test_a_declared_row_without_runs_says_so_and_a_partial_one_counts_its_runs()
     table = success_table({"physical_ddpg": []}, {}, smoke, thesis.PHYSICAL_STATES).set_index("experiment")
     row = table.loc["DDPG baseline"]
     assert (row["n"], row["verdict"], row["thesis mean"]) == (0, "no runs yet", 49.40)
-    assert row["protocol"] == our_protocol("physical_ddpg", smoke) and row["protocol"].startswith(f"{smoke.physical_runs} runs ×")
+    assert (row["protocol"] == our_protocol("physical_ddpg", smoke)
+            and row["protocol"].startswith(f"{smoke.physical_runs} runs ×"))
     assert our_protocol("physical_ddpg", smoke, done=1).startswith(f"1 of {smoke.physical_runs} runs done: ")
 
 
@@ -180,11 +187,13 @@ def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_say
     benchmark = {"machine": {"platform": "Linux-6.1-x86_64", "cpu_count": 2, "torch": "2.13.0"}, "rows": [
         row("ddpg", 0, 400.0, 300_000), row("ddpg", 1, 200.0, 100_000), row("ddpg", 2, 300.0, 200_000),
         row("vectorised_ddpg", 0, 20.0, 600_000), row("vectorised_ddpg", 1, 40.0, 900_000),
-        row("sb3_td3", 0, None, None, {"steps": 50_000, "success_rate": 0.46, "mean_steps": 570.0, "direct_reach": 0.3})]}
+        row("sb3_td3", 0, None, None,
+            {"steps": 50_000, "success_rate": 0.46, "mean_steps": 570.0, "direct_reach": 0.3})]}
     table = time_to_reach_table(benchmark).set_index("learner")
     baseline, vectorised, td3 = (table.loc[name] for name in
                                  ("DDPG baseline", "vectorised DDPG (32 arms, one learner)", "TD3 (Stable-Baselines3)"))
-    assert baseline["reached"] == "3 of 3" and baseline["median seconds"] == 300.0 and baseline["seconds (range)"] == "200–400"
+    assert (baseline["reached"] == "3 of 3" and baseline["median seconds"] == 300.0
+            and baseline["seconds (range)"] == "200–400")
     assert vectorised["median seconds"] == 30.0 and vectorised["× faster than DDPG baseline"] == 10.0
     assert td3["reached"] == "0 of 1" and td3["median seconds"] is None or np.isnan(td3["median seconds"])
     assert "0.46, 570, 0.30 at 50 000" in td3["best of the others (success, mean steps, direct reach)"]

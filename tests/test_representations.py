@@ -59,8 +59,10 @@ def test_memory_holds_frames_states_actions_and_next_states_of_random_episodes(m
 
 def test_an_interrupted_memory_generation_leaves_nothing_that_reads_as_a_memory(tmp_path):
     spec = MemorySpec(episodes=400, heldout_episodes=1, seed=1)
-    script = ("import sys; from pathlib import Path; from reacher.representations import MemorySpec, RandomActionMemory;"
-              "RandomActionMemory.load_or_build(MemorySpec(episodes=400, heldout_episodes=1, seed=1), Path(sys.argv[1]), progress=False)")
+    script = ("import sys; from pathlib import Path; "
+              "from reacher.representations import MemorySpec, RandomActionMemory;"
+              "RandomActionMemory.load_or_build(MemorySpec(episodes=400, heldout_episodes=1, seed=1), "
+              "Path(sys.argv[1]), progress=False)")
     build = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], start_new_session=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob("*.partial-*/frames.npy")) and time.monotonic() < deadline:
@@ -105,7 +107,8 @@ def test_angle_errors_are_measured_on_the_circle():
     errors = state_errors(wrapped, true)
     assert errors["shoulder_error_deg"] == pytest.approx(3.6, abs=1e-3) and errors["elbow_error_deg"] == 0
     far = state_errors(np.array([[0.0, 0.5, 0.1 + 0.45, 0.2]], dtype=np.float32), true)
-    assert far["shoulder_error_deg"] == pytest.approx(178.2, abs=1e-3) and far["target_error_reach"] == pytest.approx(0.5)
+    assert (far["shoulder_error_deg"] == pytest.approx(178.2, abs=1e-3)
+            and far["target_error_reach"] == pytest.approx(0.5))
     # the loss agrees: a wrapped prediction costs what a 3.6° one does
     assert float(state_loss(torch.tensor(wrapped), torch.tensor(true))) == pytest.approx((0.02 ** 2) / 4, rel=1e-3)
 
@@ -119,7 +122,8 @@ def test_every_state_model_encodes_frames_and_describes_its_layers(kind):
     if kind == "forward":
         assert ((code > 0) & (code < 1)).all()  # sigmoid units
     table = architecture_table(model)
-    assert table["parameters"].iloc[-1] == sum(p.numel() for p in model.parameters()) == table["parameters"].iloc[:-1].sum()
+    assert (table["parameters"].iloc[-1] == sum(p.numel() for p in model.parameters())
+            == table["parameters"].iloc[:-1].sum())
     assert table["type"].tolist().count("Conv2d") == 2
 
 
@@ -145,7 +149,8 @@ def test_an_interrupted_pretraining_resumes_exactly(memory, tmp_path, one_thread
     straight = pretrain("autoencoder", memory, 40, seed=0, progress=False, device="cpu", mean_removal=True)
     checkpoint = tmp_path / "autoencoder.pt"
     pretrain("autoencoder", memory, 20, seed=0, progress=False, device="cpu", checkpoint=checkpoint, mean_removal=True)
-    resumed = pretrain("autoencoder", memory, 40, seed=0, progress=False, device="cpu", checkpoint=checkpoint, mean_removal=True)
+    resumed = pretrain("autoencoder", memory, 40, seed=0, progress=False, device="cpu", checkpoint=checkpoint,
+                       mean_removal=True)
     for a, b in zip(straight.model.state_dict().values(), resumed.model.state_dict().values()):
         assert torch.equal(a, b)
     assert resumed.losses.equals(straight.losses) and resumed.batches == 40
@@ -189,7 +194,8 @@ def test_a_ddpg_run_on_a_state_model_reuses_its_pretraining_and_links_its_record
     for record in records:
         link = record["representation"]
         assert link["key"] == pretraining.key and link["errors"] == written["errors"]
-        assert record["config"]["env_id"] == "reacher/EncodedPlanarReacher-v0" and record["tests"][0]["episodes"] == SMOKE.test_episodes
+        assert (record["config"]["env_id"] == "reacher/EncodedPlanarReacher-v0"
+                and record["tests"][0]["episodes"] == SMOKE.test_episodes)
     # more runs on the same model: the model is not trained again
     run_experiments(["hybrid_forward_clean"], get_profile("smoke", hybrid_runs=3), processes=1, progress=False)
     assert pretraining.model_path().stat().st_mtime_ns == stamp
@@ -202,8 +208,8 @@ def test_a_failed_pretraining_is_reported_and_its_ddpg_runs_are_not_started(tmp_
     from reacher.experiments import ExperimentError
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
-    (tmp_path / "results" / "smoke").mkdir(parents=True)
-    (tmp_path / "results" / "smoke" / "memories").write_text("not a folder")
+    (tmp_path / "results").mkdir(parents=True)
+    (tmp_path / "results" / "memories").write_text("not a folder")
     with pytest.raises(ExperimentError) as raised:
         run_experiments(["hybrid_internal_clean"], "smoke", processes=2, progress=False)
     message = str(raised.value)
@@ -222,3 +228,22 @@ def test_a_run_on_a_model_with_no_record_names_the_pretraining_to_run(tmp_path, 
     with pytest.raises(FileNotFoundError, match=r"has no record yet; run pretrain_forward_clean first"):
         execute_run(spec)
     assert not spec.path().exists() and not any(path.is_file() for path in tmp_path.rglob("*"))
+
+
+def test_the_memories_command_lists_the_cached_memories_and_deletes_them_on_request(tmp_path, monkeypatch, capsys):
+    """Every profile reads one copy of a memory under results/memories/; `memories` prints each with
+    its size on disk (the frames alone: episodes × steps × 64 × 64 bytes), and `--delete` removes them."""
+    from reacher.experiments.__main__ import main
+    from reacher.paths import memories_dir
+
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    spec = MemorySpec(episodes=2, steps=100, heldout_episodes=1, seed=5)
+    RandomActionMemory.load_or_build(spec, memories_dir(), progress=False)
+    main(["memories"])
+    listed = capsys.readouterr().out
+    size = float(listed.split(spec.name)[1].split("MiB")[0].replace(",", "")) * 2**20
+    assert 3 * 100 * 64 * 64 <= size < 2 * 3 * 100 * 64 * 64 + 2**20, listed
+    assert "in all: 1 memories" in listed
+    main(["memories", "--delete"])
+    assert f"deleted {spec.name}" in capsys.readouterr().out
+    assert not (tmp_path / "results" / "memories" / spec.name).exists()

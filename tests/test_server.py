@@ -170,7 +170,8 @@ def test_environments_of_another_connection_are_not_reachable(server):
     second.close()
 
 
-OVERFLOWING = b'{"op": "step", "arrays": [{"name": "a", "dtype": "float32", "shape": [16777216, 16777216, 16777216, 16777216]}]}'
+OVERFLOWING = (b'{"op": "step", "arrays": [{"name": "a", "dtype": "float32", '
+               b'"shape": [16777216, 16777216, 16777216, 16777216]}]}')
 
 
 @pytest.mark.parametrize("frame, message", [

@@ -58,7 +58,8 @@ def remote_reset(sock: socket.socket, env: int, seed: int | None) -> Any:
 def remote_step(sock: socket.socket, env: int, action: np.ndarray) -> Transition:
     reply, arrays = request(sock, {"op": "step", "env": env}, {"action": np.asarray(action, np.float64)})
     assert reply["ok"], reply
-    return protocol.observation_from_arrays(arrays), reply["reward"], reply["terminated"], reply["truncated"], reply["info"]
+    return (protocol.observation_from_arrays(arrays), reply["reward"], reply["terminated"], reply["truncated"],
+            reply["info"])
 
 
 def is_closed(sock: socket.socket, wait: float = 10.0) -> bool:
@@ -269,7 +270,8 @@ def test_connections_up_to_the_limit_and_not_one_more():
         assert [served(sock)["error"] for sock in accepted] == ["UnknownEnvironment"] * 3
         refused = connect(server)
         reply, _ = protocol.receive_frame(refused)
-        assert reply["ok"] is False and reply["error"] == "LimitExceeded" and "at most 3 connections" in reply["message"]
+        assert (reply["ok"] is False and reply["error"] == "LimitExceeded"
+                and "at most 3 connections" in reply["message"])
         assert is_closed(refused)
         assert served(accepted[2])["error"] == "UnknownEnvironment"  # the refusal did not take a place
         accepted.pop(0).close()
@@ -358,7 +360,7 @@ def test_several_environments_on_one_connection_each_follow_their_own_seed():
             assert_same_observation(remote_reset(sock, env, seed), local.reset(seed=seed)[0])
         actions = spinning_actions(120, 1, (1.0, 0.4))
         episodes = 0
-        for step, action in enumerate(actions):
+        for _step, action in enumerate(actions):
             for env, local in zip(envs, locals_):
                 want = local.step(action)
                 assert_same_transition(remote_step(sock, env, action), want)
@@ -479,5 +481,5 @@ def test_stopping_the_server_while_a_client_leaves_ends_all_its_environments():
         sock.close()
         time.sleep(0.02)  # the server has seen the disconnection and is freeing the environments
         server.stop()
-        assert wait_for(lambda: all(is_dead(pid) for pid in ours), seconds=3), \
+        assert wait_for(lambda ours=ours: all(is_dead(pid) for pid in ours), seconds=3), \
             f"environment processes alive after stop(): {sorted(pid for pid in ours if not is_dead(pid))}"

@@ -28,7 +28,8 @@ NORMALISER = (0.45 + 2 * 0.45) * DEGREES_2  # 0.0471238898…
 def gripper(angles):
     """Forward kinematics written here, not imported: links 0.45 and 0.45."""
     shoulder, total = angles[0], angles[0] + angles[1]
-    return np.array([0.45 * math.cos(shoulder) + 0.45 * math.cos(total), 0.45 * math.sin(shoulder) + 0.45 * math.sin(total)])
+    return np.array([0.45 * math.cos(shoulder) + 0.45 * math.cos(total),
+                     0.45 * math.sin(shoulder) + 0.45 * math.sin(total)])
 
 
 def planar(angles, target) -> PlanarReacherEnv:

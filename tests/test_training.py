@@ -29,7 +29,8 @@ def run_in_subprocess_until(checkpoint, args: str, min_step: int) -> None:
     The process runs torch on as many threads as this one: a seeded run is reproducible only for a
     given number of threads."""
     code = (f"import torch; torch.set_num_threads({torch.get_num_threads()}); "
-            f"from reacher.learning.training import train; train({args}, checkpoint={str(checkpoint)!r}, checkpoint_every=0.0, progress=False, device='cpu')")
+            f"from reacher.learning.training import train; train({args}, checkpoint={str(checkpoint)!r}, "
+            f"checkpoint_every=0.0, progress=False, device='cpu')")
     process = subprocess.Popen([sys.executable, "-c", code])
     try:
         wait_s, step = 600, None  # generous: only a hang should fail here

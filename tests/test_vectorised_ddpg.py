@@ -31,7 +31,8 @@ def test_vector_replay_rows_sum_n_rewards_and_stop_at_an_episodes_end():
     once full, never draws a row whose n steps cross its write position."""
     rng = np.random.default_rng(0)
     steps, arms, n, gamma = 12, 3, 3, 0.9
-    memory = VectorReplayBuffer(steps * arms, arms, (1,), torch.float32, 2, n, gamma, generator=torch.Generator().manual_seed(1))
+    memory = VectorReplayBuffer(steps * arms, arms, (1,), torch.float32, 2, n, gamma,
+                                generator=torch.Generator().manual_seed(1))
     written = 20  # more than the ring holds: the first 8 steps are overwritten
     rewards = rng.normal(size=(written, arms))
     terminated = rng.uniform(size=(written, arms)) < 0.15
@@ -44,7 +45,8 @@ def test_vector_replay_rows_sum_n_rewards_and_stop_at_an_episodes_end():
     assert set((drawn // 10).tolist()) == set(range(written - steps, written - n + 1))
     for label, g, b, c in zip(drawn.tolist(), returns.tolist(), bootstrap[:, 0].tolist(), continuations.tolist()):
         t, arm = divmod(label, 10)
-        expected_g, expected_step, expected_c = brute_force_row(rewards, terminated, terminated | truncated, t, arm, n, gamma)
+        expected_g, expected_step, expected_c = brute_force_row(rewards, terminated, terminated | truncated, t, arm,
+                                                                n, gamma)
         assert g == pytest.approx(expected_g, abs=1e-5) and c == pytest.approx(expected_c, abs=1e-6), (t, arm)
         assert b == 10 * expected_step + arm + 0.5, (t, arm)
     with pytest.raises(ValueError, match="replay_size=6 holds 2 steps of 3 arms"):
@@ -74,7 +76,8 @@ def test_the_keypoint_encoder_finds_a_bright_dot_where_it_is():
 def test_the_vectorised_learner_resumes_exactly(tmp_path, one_thread, env_id, values):
     """A run stopped between vector steps goes on exactly as one that did not stop: the arms and
     their generators, the replay rings, the networks, the optimisers and the noise."""
-    short = {**values, "num_envs": 8, "warmup_steps": 400, "batch_size": 16, "replay_size": 4000, "max_episode_steps": 60}
+    short = {**values, "num_envs": 8, "warmup_steps": 400, "batch_size": 16, "replay_size": 4000,
+             "max_episode_steps": 60}
     straight = train("vectorised_ddpg", env_id, steps=1200, seed=2, progress=False, device="cpu", **short)
     checkpoint = tmp_path / "vector.pt"
     train("vectorised_ddpg", env_id, steps=800, seed=2, progress=False, device="cpu", checkpoint=checkpoint, **short)

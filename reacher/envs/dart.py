@@ -72,7 +72,8 @@ def _translation(x: float, y: float, z: float) -> dart.math.Isometry3:
     return transform
 
 
-def _add_shape(body: dart.dynamics.BodyNode, shape: dart.dynamics.Shape, color: tuple, transform: dart.math.Isometry3) -> None:
+def _add_shape(body: dart.dynamics.BodyNode, shape: dart.dynamics.Shape, color: tuple,
+               transform: dart.math.Isometry3) -> None:
     node = body.createShapeNode(shape)
     node.setRelativeTransform(transform)
     node.createVisualAspect().setColor(list(color))
@@ -116,7 +117,8 @@ class DartReacherWorld:
         weld.setTransformFromParentBodyNode(_translation(FINGERTIP_OFFSET, 0.0, 0.0))
         self.fingertip.setName("fingertip")
         self.fingertip.setInertia(dynamics.Inertia(FINGERTIP_MASS, [0.0, 0.0, 0.0], np.eye(3)))
-        _add_shape(self.fingertip, dynamics.EllipsoidShape([FINGERTIP_DIAMETER] * 3), FINGERTIP_COLOR, _translation(0, 0, 0))
+        _add_shape(self.fingertip, dynamics.EllipsoidShape([FINGERTIP_DIAMETER] * 3), FINGERTIP_COLOR,
+                   _translation(0, 0, 0))
 
         self.target = dynamics.Skeleton("target")
         _, target_body = self.target.createFreeJointAndBodyNodePair(None)

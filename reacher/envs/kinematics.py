@@ -60,8 +60,8 @@ def state_observation(angles: Any, target: Any) -> Any:
 def sample_starts(rngs: list[np.random.Generator]) -> tuple[np.ndarray, np.ndarray]:
     """Start angles uniform in [-π, π)² and a target uniform over the reachable disk, one per generator.
 
-    Each generator draws the angles, then targets until one lies outside the success distance, so its sequence of draws is the same whether it is sampled alone or in
-    a batch.
+    Each generator draws the angles, then targets until one lies outside the success distance, so
+    its sequence of draws is the same whether it is sampled alone or in a batch.
     """
     angles = np.array([rng.uniform(-math.pi, math.pi, size=2) for rng in rngs]).reshape(-1, 2)
     target = np.empty_like(angles)

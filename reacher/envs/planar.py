@@ -51,7 +51,8 @@ def _make_renderer(kind: str, size: int, background_noise: bool, device: torch.d
         return FastRenderer(size, background_noise, device)
     if kind == "matplotlib":
         if device is not None:
-            raise ValueError(f"renderer='matplotlib' draws numpy frames only, not on device={device}; use renderer='fast'")
+            raise ValueError(f"renderer='matplotlib' draws numpy frames only, not on device={device}; "
+                             "use renderer='fast'")
         return MatplotlibRenderer(size, background_noise)
     raise ValueError(f"renderer={kind!r}; expected 'fast' or 'matplotlib'")
 
@@ -174,11 +175,13 @@ class PlanarReacherVecEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._renderer = _make_renderer("fast", IMAGE_SIZE, background_noise, self.device) if observation != "state" else None
+        self._renderer = (_make_renderer("fast", IMAGE_SIZE, background_noise, self.device)
+                          if observation != "state" else None)
         if self.device is None:
             self.xp, zeros = np, lambda *s: np.zeros(s)  # noqa: E731
         else:
-            self.xp, zeros = array_module(torch.zeros(1)), lambda *s: torch.zeros(s, dtype=dtype, device=self.device)  # noqa: E731
+            self.xp, zeros = (array_module(torch.zeros(1)),
+                              lambda *s: torch.zeros(s, dtype=dtype, device=self.device))  # noqa: E731
         self._angles, self._target = zeros(num_envs, 2), zeros(num_envs, 2)
         self._distance = zeros(num_envs)
         self._steps = np.zeros(num_envs, dtype=np.int64)
@@ -191,7 +194,8 @@ class PlanarReacherVecEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        mask = np.ones(self.num_envs, bool) if not options or "reset_mask" not in options else np.asarray(options["reset_mask"], bool)
+        mask = (np.ones(self.num_envs, bool) if not options or "reset_mask" not in options
+                else np.asarray(options["reset_mask"], bool))
         self._reset_envs(np.flatnonzero(mask))
         return self._observe(), {"distance": self._distance, "_distance": np.ones(self.num_envs, bool)}
 

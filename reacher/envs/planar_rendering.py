@@ -2,8 +2,9 @@
 
 Both draw the same scene on a black square that shows [-1, 1]²: the two arm segments as white
 lines with round caps, white dots at the base and the elbow, the target as a grey five-pointed
-star (matplotlib's ``"*"`` marker shape), and optionally a fixed pattern of white background dots (the thesis' static noise). Sizes
-are given in pixels of the 64×64 observation and scale with the image size.
+star (matplotlib's ``"*"`` marker shape), and optionally a fixed pattern of white background dots
+(the thesis' static noise). Sizes are given in pixels of the 64×64 observation and scale with the
+image size.
 
 :class:`FastRenderer` draws a whole batch of frames at once, on numpy or torch arrays (any torch
 device). Each segment is drawn as an anti-aliased capsule, evaluated only in a small tile around
@@ -86,7 +87,8 @@ class MatplotlibRenderer:
         to_world = 2.0 / size
         (self._arm,) = ax.plot([], [], color=gray(ARM_GRAY), linewidth=LINE_WIDTH * scale * points_per_pixel,
                                solid_capstyle="round", solid_joinstyle="round", snap=False, zorder=1)
-        self._joints = [Circle((0, 0), JOINT_DOT_DIAMETER * scale * to_world / 2, color=gray(ARM_GRAY), linewidth=0, zorder=2)
+        self._joints = [Circle((0, 0), JOINT_DOT_DIAMETER * scale * to_world / 2, color=gray(ARM_GRAY), linewidth=0,
+                               zorder=2)
                         for _ in range(2)]
         self._star = _marker_path("*").vertices * TARGET_STAR_DIAMETER * scale * to_world
         self._target = Polygon(self._star, closed=True, color=gray(TARGET_GRAY), linewidth=0, zorder=3)
@@ -107,7 +109,8 @@ class MatplotlibRenderer:
         return frames
 
 
-def _stamp_table(path: Path, diameter: float, offsets: int = STAMP_OFFSETS, supersample: int = 6) -> tuple[np.ndarray, int]:
+def _stamp_table(path: Path, diameter: float, offsets: int = STAMP_OFFSETS,
+                 supersample: int = 6) -> tuple[np.ndarray, int]:
     """Coverage of ``path`` (unit-diameter marker, scaled to ``diameter`` pixels) on a K×K tile.
 
     Returns ``(table, K)`` with ``table[qr, qc]`` the tile when the marker centre lies at
@@ -133,7 +136,8 @@ def _stamp_table(path: Path, diameter: float, offsets: int = STAMP_OFFSETS, supe
 class FastRenderer:
     """Batched rasteriser of the planar reacher on numpy arrays or torch tensors on ``device``."""
 
-    def __init__(self, size: int = BASE_SIZE, background_noise: bool = False, device: str | torch.device | None = None) -> None:
+    def __init__(self, size: int = BASE_SIZE, background_noise: bool = False,
+                 device: str | torch.device | None = None) -> None:
         self.size = size
         if device is not None:
             import torch  # only with a device (see reacher.envs.planar)
@@ -194,7 +198,8 @@ class FastRenderer:
     def _device_kw(self) -> dict:
         return {} if self.device is None else {"device": self.device}
 
-    def _composite(self, xp: Any, canvas: Any, frame_start: Any, rows: Any, cols: Any, coverage: Any, gray: float) -> None:
+    def _composite(self, xp: Any, canvas: Any, frame_start: Any, rows: Any, cols: Any, coverage: Any,
+                   gray: float) -> None:
         """Paint ``gray`` over the canvas at integer (rows, cols) (N, ...) with ``coverage``."""
         index = xp.reshape(rows * self._stride + cols + xp.reshape(frame_start, (-1,) + (1,) * (rows.ndim - 1)), (-1,))
         # the pixels of one shape are distinct, so this read-modify-write has no races
@@ -222,7 +227,8 @@ class FastRenderer:
         coverage = xp.clip(self._half_width + 0.5 - distance, 0.0, 1.0)
         self._composite(xp, canvas, frame_start, xp.astype(rows, xp.int64), xp.astype(cols, xp.int64), coverage, gray)
 
-    def _draw_stamp(self, xp: Any, canvas: Any, frame_start: Any, centre: tuple, table: Any, k: int, gray: float) -> None:
+    def _draw_stamp(self, xp: Any, canvas: Any, frame_start: Any, centre: tuple, table: Any, k: int,
+                    gray: float) -> None:
         """A marker stamped from its coverage table at the nearest 1/``STAMP_OFFSETS`` pixel."""
         cr, cc = centre
         fr, fc = xp.floor(cr), xp.floor(cc)

@@ -22,8 +22,8 @@ lost machine) and started again resumes the runs it was in and reruns nothing fi
 """
 
 from reacher.experiments.catalogue import (
-    ABLATION_BASE, ABLATION_BASELINE_CELLS, ABLATION_CELLS, DART, ENCODED, ENDTOEND, EXPERIMENTS, MUJOCO, PIXEL_ABLATION,
-    PIXEL_MODELS, PIXELS, PLANAR, STATE_MODELS, Experiment,
+    ABLATION_BASE, ABLATION_BASELINE_CELLS, ABLATION_CELLS, DART, ENCODED, ENDTOEND, EXPERIMENTS, MUJOCO,
+    PIXEL_ABLATION, PIXEL_MODELS, PIXELS, PLANAR, STATE_MODELS, Experiment,
 )
 from reacher.experiments.cost import SECTION_NOTEBOOKS, protocol_cost
 from reacher.experiments.execution import execute_run, provenance
@@ -32,6 +32,7 @@ from reacher.experiments.runs import RunSpec, evaluation_seed, experiment, run_s
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 
 __all__ = ["ABLATION_BASE", "ABLATION_BASELINE_CELLS", "ABLATION_CELLS", "BACKENDS", "DART", "ENCODED", "ENDTOEND",
-           "EXPERIMENTS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR", "SECTION_NOTEBOOKS", "STATE_MODELS", "Experiment",
-           "ExperimentError", "RunSpec", "evaluation_seed", "execute_run", "experiment", "learning_records",
-           "load_records", "protocol_cost", "provenance", "run_experiments", "run_specs", "scores_table", "trained_state_model"]
+           "EXPERIMENTS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR", "SECTION_NOTEBOOKS",
+           "STATE_MODELS", "Experiment", "ExperimentError", "RunSpec", "evaluation_seed", "execute_run", "experiment",
+           "learning_records", "load_records", "protocol_cost", "provenance", "run_experiments", "run_specs",
+           "scores_table", "trained_state_model"]

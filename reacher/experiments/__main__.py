@@ -12,7 +12,9 @@ from reacher.experiments.records import read_record
 from reacher.experiments.runs import RunSpec, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 from reacher.learning.checkpoints import load_checkpoint
+from reacher.paths import memories_dir
 from reacher.profiles import get_profile, parse_settings
+from reacher.representations import RandomActionMemory
 
 
 def progress_so_far(spec: RunSpec) -> str | None:
@@ -36,7 +38,8 @@ def _interrupt(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m reacher.experiments", description="the thesis' experiments: list them, or compute their missing runs")
+    parser = argparse.ArgumentParser(prog="python -m reacher.experiments",
+                                     description="the thesis' experiments: list them, or compute their missing runs")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="compute the missing runs of experiments")
     run.add_argument("names", nargs="+", choices=sorted(EXPERIMENTS), metavar="EXPERIMENT")
@@ -51,7 +54,17 @@ def main(argv: list[str] | None = None) -> None:
     listing = commands.add_parser("list", help="list the declared experiments, with their runs found and expected")
     listing.add_argument("--profile", default="quick")
     listing.add_argument("--device", default="cpu")
+    memories = commands.add_parser("memories", help="the random-action memories cached on disk (notebooks 05 and 06) "
+                                   "and their size; --delete removes them (regenerated from their seeds when needed)")
+    memories.add_argument("--delete", action="store_true")
     args = parser.parse_args(argv)
+    if args.command == "memories":
+        found = (RandomActionMemory.delete_cached if args.delete else RandomActionMemory.cached)(memories_dir())
+        for name, size in found.items():
+            print(f"{'deleted ' if args.delete else ''}{name:45s} {size / 2**20:9,.1f} MiB")
+        print(f"{'deleted' if args.delete else 'in all'}: {len(found)} memories, {sum(found.values()) / 2**30:.2f} GiB "
+              f"under {memories_dir()}")
+        return
     if args.command == "list":
         try:
             profile = get_profile(args.profile)

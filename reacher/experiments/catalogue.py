@@ -11,7 +11,8 @@ from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
 from reacher.learning.algorithms.diagnostics import PROBE_STATES
 from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
 from reacher.profiles import (
-    PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters, key_hyperparameters,
+    PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters,
+    key_hyperparameters,
 )
 
 
@@ -141,7 +142,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
     Experiment("reference_jacobian", "Jacobian controller", "jacobian"),
     # notebook 03's learning curves: one run of each variant (thesis 5.3)
     Experiment("training_ddpg", "DDPG baseline", "ddpg", thesis_section="5.3", budget="training"),
-    Experiment("training_distributed_ddpg", "distributed DDPG", "distributed_ddpg", thesis_section="5.3", budget="training"),
+    Experiment("training_distributed_ddpg", "distributed DDPG", "distributed_ddpg", thesis_section="5.3",
+               budget="training"),
     Experiment("training_async_ddpg", "asynchronous DDPG", "async_ddpg", thesis_section="5.3", budget="training"),
     # the external checks (docs/design.md §5): our baseline beside Stable-Baselines3's on Pendulum-v1, and
     # on Gymnasium's MuJoCo reacher, free software now
@@ -201,13 +203,15 @@ PIXEL_MODELS: dict[str, tuple[str, str, bool, str, str]] = {
 DDPG baseline learns on each planar model's code (``pixels_<name>``); the Dart autoencoder is
 pretrained for fig:fullAutoencoderPrediction only, as in the thesis."""
 for _name, (_label, _kind, _mean, _env, _teacher) in PIXEL_MODELS.items():
-    _model = (("kind", _kind), ("background_noise", False), ("mean_removal", _mean)) + ((("env", _env),) if _env != "planar" else ())
+    _model = ((("kind", _kind), ("background_noise", False), ("mean_removal", _mean))
+              + ((("env", _env),) if _env != "planar" else ()))
     EXPERIMENTS[f"pretrain_pixels_{_name}"] = Experiment(
         f"pretrain_pixels_{_name}", _label, "pretrain", thesis_section="6.3, pretraining", state_model=_model,
         teacher=f"pretrain_pixels_{_teacher}" if _teacher else "")
     if _env == "planar":
         EXPERIMENTS[f"pixels_{_name}"] = Experiment(
-            f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid", representation=f"pretrain_pixels_{_name}")
+            f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid",
+            representation=f"pretrain_pixels_{_name}")
 
 PIXELS = "reacher/PixelPlanarReacher-v0"
 ENDTOEND: dict[str, str] = {

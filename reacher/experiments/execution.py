@@ -40,7 +40,8 @@ def provenance(device: str) -> dict[str, Any]:
                                 timeout=10).stdout.strip() or None
         # the code, not the outputs: a forced rerun rewrites committed records, which is no change of the code
         dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":!results",
-                                     ":!figures"], cwd=paths.ROOT, capture_output=True, text=True, timeout=10).stdout.strip())
+                                     ":!figures"], cwd=paths.ROOT, capture_output=True, text=True,
+                                    timeout=10).stdout.strip())
     except (OSError, subprocess.SubprocessError):
         commit, dirty = None, None
     return {"versions": versions, "git_commit": commit, "git_dirty": dirty, "device": device,
@@ -128,9 +129,10 @@ def _pretrain(spec: RunSpec) -> dict[str, Any]:
     from reacher.representations import MemorySpec, RandomActionMemory, heldout_errors, pretrain, save_state_model
 
     config = spec.config
-    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.results_dir(spec.profile) / "memories",
+    memory = RandomActionMemory.load_or_build(MemorySpec(**config["memory"]), paths.memories_dir(),
                                               progress=False)
-    model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config["model_config"].items()})
+    model_config = StateModelConfig(**{k: tuple(v) if isinstance(v, list) else v
+                                       for k, v in config["model_config"].items()})
     teacher = None
     if "teacher" in config:
         from reacher.representations import load_state_model
@@ -151,7 +153,8 @@ def _compare_with_sb3(spec: RunSpec) -> dict[str, Any]:
     both learning curves and both test returns."""
     from reacher.learning.sb3_baseline import compare_on_pendulum
 
-    curves, tests = compare_on_pendulum(spec.config["steps"], seed=spec.seed, test_episodes=spec.config["test_episodes"])
+    curves, tests = compare_on_pendulum(spec.config["steps"], seed=spec.seed,
+                                        test_episodes=spec.config["test_episodes"])
     return {"curves": curves.to_dict(orient="list"), "comparison": tests.to_dict(orient="list")}
 
 
@@ -169,7 +172,8 @@ def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record["errors"],
             "training_wall_time": record["training_wall_time"], "batches_per_second": record["batches_per_second"],
             "final_losses": {name: values[-1] for name, values in record["losses"].items() if name != "batch"}}
-    return {"model": str(path), "background_noise": spec.config["background_noise"], "device": spec.config["device"]}, link
+    return {"model": str(path), "background_noise": spec.config["background_noise"],
+            "device": spec.config["device"]}, link
 
 
 def probe_observations(env_id: str, env_kwargs: dict, states: Any) -> Any:

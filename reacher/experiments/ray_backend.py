@@ -98,7 +98,8 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
                     cause = error.cause if error.cause is not None else error
                     failures.append(f"{spec}: {type(cause).__name__}: {cause}")
                 except ray.exceptions.RayError as error:  # its worker or node died
-                    failures.append(f"{spec}: its Ray task died ({type(error).__name__}); its checkpoint, if any, is kept")
+                    failures.append(f"{spec}: its Ray task died ({type(error).__name__}); its checkpoint, if any, "
+                                    "is kept")
                 else:
                     for relative, data in outputs.items():  # the record last: it marks the run finished
                         write_atomic(root / relative, data)

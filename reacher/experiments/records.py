@@ -38,8 +38,8 @@ def scores_table(records: dict[str, list[dict]]) -> pd.DataFrame:
     success_rate, mean_steps, mean_return."""
     rows = [{"experiment": name, "label": record["label"], "run": record["run"], "seed": record["seed"], **test}
             for name, runs in records.items() for record in runs for test in record["tests"]]
-    return pd.DataFrame(rows, columns=["experiment", "label", "run", "seed", "test", "test_seed", "episodes", "success_rate",
-                                       "mean_steps", "mean_return"])
+    return pd.DataFrame(rows, columns=["experiment", "label", "run", "seed", "test", "test_seed", "episodes",
+                                       "success_rate", "mean_steps", "mean_return"])
 
 
 def learning_records(records: list[dict]) -> list[pd.DataFrame]:
@@ -47,7 +47,8 @@ def learning_records(records: list[dict]) -> list[pd.DataFrame]:
     return [pd.DataFrame(record["learning"]) for record in records if record.get("learning")]
 
 
-def trained_state_model(name: str | Experiment, profile: str | Profile = "quick", run: int = 0, device: str = "cpu") -> Any:
+def trained_state_model(name: str | Experiment, profile: str | Profile = "quick", run: int = 0,
+                        device: str = "cpu") -> Any:
     """The state model (a torch module in eval mode, on the CPU) that run ``run`` of the pretraining
     experiment ``name`` wrote beside its record; ``device``: the one its run was asked for (part of its key)."""
     from reacher.representations import load_state_model

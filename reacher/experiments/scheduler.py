@@ -184,8 +184,8 @@ def _affordable(pending: list[RunSpec], profile: Profile, limit: float) -> list[
         lines = []
         for name in dict.fromkeys(spec.experiment.name for spec in left):
             n, hours = sum(s.experiment.name == name for s in left), per_run.get(name, math.nan)
-            lines.append(f"  {name}: {n} run{'s' * (n > 1)}, " + (f"≈ {n * hours:.1f} core-hours" if not math.isnan(hours)
-                                                                   else "cost not measured"))
+            lines.append(f"  {name}: {n} run{'s' * (n > 1)}, "
+                         + (f"≈ {n * hours:.1f} core-hours" if not math.isnan(hours) else "cost not measured"))
         print(f"not computed at profile {profile.name!r} (a notebook starts at most {limit:g} estimated core-hours "
               f"by itself):\n" + "\n".join(lines) + f"\nstart them by name: python -m reacher.experiments run "
               f"{' '.join(dict.fromkeys(s.experiment.name for s in left))} --profile {profile.name}", flush=True)

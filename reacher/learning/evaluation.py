@@ -97,7 +97,8 @@ def best_constant_action(grid: int, episodes: int, seed: int = 0, **env_kwargs: 
     table = pd.DataFrame({
         "shoulder": per_env[:, 0], "elbow": per_env[:, 1],
         "success": result.successes[order], "steps": result.lengths[order],
-    }).groupby(["shoulder", "elbow"], as_index=False).agg(success_rate=("success", "mean"), mean_steps=("steps", "mean"))
+    }).groupby(["shoulder", "elbow"], as_index=False).agg(success_rate=("success", "mean"),
+                                                          mean_steps=("steps", "mean"))
     table = table.sort_values(["success_rate", "mean_steps"], ascending=[False, True], ignore_index=True)
     return table.loc[0, ["shoulder", "elbow"]].to_numpy(dtype=np.float32), table
 
@@ -155,8 +156,8 @@ def spin_reached(episodes: int, seed: int, constants: tuple[tuple[float, float],
     return jacobian, reached
 
 
-def direct_reach(test: dict[str, Any], constants: tuple[tuple[float, float], ...] = CORNERS, factor: float = REACH_FACTOR,
-                 env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, int] | None:
+def direct_reach(test: dict[str, Any], constants: tuple[tuple[float, float], ...] = CORNERS,
+                 factor: float = REACH_FACTOR, env_id: str = "reacher/PlanarReacher-v0") -> tuple[float, int] | None:
     """The success measure a spinning arm cannot pass: the share of the test's episodes reached within
     ``factor`` times the Jacobian controller's steps on the same episode, counted on the episodes
     that no constant action of ``constants`` (the corners, and the best constant action where the
@@ -196,7 +197,8 @@ def direct_reach_calibration(seeds: list[int], episodes: int, best: tuple[float,
     for factor in factors:
         spun_sets = [spin_reached(episodes, seed, constants, factor) for seed in seeds]
 
-        def scored(results: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+        def scored(results: list[tuple[np.ndarray, np.ndarray]], factor: float = factor,
+                   spun_sets: list = spun_sets) -> dict[str, float]:
             hits = sum(int((s & (n <= factor * jacobian))[~spun].sum())
                        for (n, s), (jacobian, spun) in zip(results, spun_sets))
             counted = sum(int((~spun).sum()) for _, spun in spun_sets)

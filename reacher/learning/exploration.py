@@ -33,7 +33,8 @@ class OrnsteinUhlenbeckNoise:
             self.state[:] = self.mu
 
     def sample(self) -> np.ndarray:
-        self.state += self.theta * (self.mu - self.state) * self.dt + self.sigma * math.sqrt(self.dt) * self.rng.standard_normal(self.size)
+        self.state += (self.theta * (self.mu - self.state) * self.dt
+                       + self.sigma * math.sqrt(self.dt) * self.rng.standard_normal(self.size))
         return self.state.copy()
 
 

@@ -85,7 +85,8 @@ def collect_random_transitions(env_id: str, episodes: int, seed: int = 0, max_ep
         for _ in range(max_episode_steps):
             action = rng.uniform(-1.0, 1.0, size=(episodes, 2))
             following, _, terminated, truncated, info = envs.step(action)
-            after = np.where(((terminated | truncated))[:, None], info["final_obs"], following) if "final_obs" in info else following
+            after = (np.where(((terminated | truncated))[:, None], info["final_obs"], following)
+                     if "final_obs" in info else following)
             angles.append(observation[alive, :2])
             gripper.append(forward_kinematics(after[alive, :2].astype(np.float64) * math.pi)[1])
             actions.append(action[alive])

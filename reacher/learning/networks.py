@@ -71,16 +71,17 @@ class KeypointFront(ConvFront):
     "End-to-end training of deep visuomotor policies"): each channel's softmax over its map, and
     the expected (x, y) under it in [-1, 1], so features (N, 2 × channels) are image coordinates,
     what a reaching task needs (where the gripper is, where the target is), and not the map's
-    pixels. A learnt temperature sharpens the softmax."""
+    pixels. A learnt temperature, from ``temperature`` on, sharpens or softens the softmax."""
 
-    def __init__(self, frame_shape: Sequence[int], layers: Sequence[tuple[int, int, int]], centred: bool = False) -> None:
+    def __init__(self, frame_shape: Sequence[int], layers: Sequence[tuple[int, int, int]],
+                 centred: bool = False, temperature: float = 1.0) -> None:
         super().__init__(frame_shape, layers, centred)
         self.net = self.net[:-1]  # the maps, not flattened
         side, channels = self.features // layers[-1][0], layers[-1][0]
         side = math.isqrt(side)
         ys, xs = torch.meshgrid(torch.linspace(-1, 1, side), torch.linspace(-1, 1, side), indexing="ij")
         self.register_buffer("grid", torch.stack([xs.flatten(), ys.flatten()], dim=1))
-        self.log_temperature = nn.Parameter(torch.zeros(()))
+        self.log_temperature = nn.Parameter(torch.tensor(math.log(temperature)))
         self.features = 2 * channels
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
@@ -91,10 +92,32 @@ class KeypointFront(ConvFront):
         return points[0] if single else points
 
 
+class FrameDecoder(nn.Module):
+    """Features → the frame pooled to half its side, through one linear layer: the decoder of Finn
+    et al. 2016's spatial autoencoder, which makes keypoints say where the things in a frame are
+    (the arm's links, its gripper, the target), since a linear map of positions must redraw them."""
+
+    def __init__(self, features: int, frame_shape: Sequence[int]) -> None:
+        super().__init__()
+        side, _, channels = frame_shape
+        self.net = nn.Linear(features, channels * (side // 2) ** 2)
+
+    @staticmethod
+    def pooled(frames: torch.Tensor) -> torch.Tensor:
+        """Frames (N, H, W, C) on the 0–255 scale → (N, C · H/2 · W/2) in [0, 1], what the decoder draws."""
+        x = frames.permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+        return nn.functional.avg_pool2d(x, 2).flatten(1)
+
+    def loss(self, features: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
+        """Mean squared error of the redrawn frames, per pixel."""
+        return ((self.net(features) - self.pooled(frames)) ** 2).mean()
+
+
 def conv_front(frame_shape: Sequence[int], hp: Hyperparameters) -> ConvFront:
     """The conv front ``hp`` describes (``hp.conv_output``: flattened maps, or keypoints)."""
-    front = KeypointFront if hp.conv_output == "keypoints" else ConvFront
-    return front(frame_shape, hp.conv_layers, hp.centred_input)
+    if hp.conv_output == "keypoints":
+        return KeypointFront(frame_shape, hp.conv_layers, hp.centred_input, hp.keypoint_temperature)
+    return ConvFront(frame_shape, hp.conv_layers, hp.centred_input)
 
 
 class AngleFeatures(nn.Module):

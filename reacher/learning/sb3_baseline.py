@@ -66,14 +66,16 @@ def compare_on_pendulum(steps: int, seed: int = 0, test_episodes: int = PENDULUM
     from reacher.learning.training import evaluate_actor, train
 
     hp = get_hyperparameters(**PENDULUM_HYPERPARAMETERS)
-    ours = train("ddpg", "Pendulum-v1", steps=steps, seed=seed, device="cpu", progress=False, **PENDULUM_HYPERPARAMETERS)
+    ours = train("ddpg", "Pendulum-v1", steps=steps, seed=seed, device="cpu", progress=False,
+                 **PENDULUM_HYPERPARAMETERS)
     ours_test = evaluate_actor(ours.actor, "Pendulum-v1", episodes=test_episodes, seed=seed + 1000)
     model = sb3_ddpg("Pendulum-v1", hp, seed=seed)
     model.set_env(Monitor(model.get_env().envs[0].env))
     model.set_logger(silent_logger())
     model.learn(steps)
     monitor = model.get_env().envs[0]
-    sb3_curve = pd.DataFrame({"return": monitor.get_episode_rewards(), "step": np.cumsum(monitor.get_episode_lengths())})
+    sb3_curve = pd.DataFrame({"return": monitor.get_episode_rewards(),
+                              "step": np.cumsum(monitor.get_episode_lengths())})
 
     def sb3_policy(observation):
         return model.predict(observation, deterministic=True)[0]
@@ -123,7 +125,8 @@ class EpisodeLog(gym.Wrapper):
 
     def step(self, action):
         observation, reward, terminated, truncated, info = self.env.step(action)
-        self.step_count, self.length, self.episode_return = self.step_count + 1, self.length + 1, self.episode_return + float(reward)
+        self.step_count, self.length, self.episode_return = (self.step_count + 1, self.length + 1,
+                                                             self.episode_return + float(reward))
         if terminated or truncated:
             self.records.append(Episode(len(self.records), bool(terminated), self.episode_return, self.length,
                                         self.step_count, self.elapsed(), 0))
@@ -178,7 +181,8 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
         raise ValueError(f"the checkpoint {checkpoint} was written by {saved['method']} on {saved['env_id']}, "
                          f"not {method} on {env_id}")
     records: list = [] if saved is None else [Episode(*row) for row in saved["records"]]
-    env = EpisodeLog(make_env(env_id, max_episode_steps), records, *(() if saved is None else (saved["step"], saved["wall_time"])))
+    env = EpisodeLog(make_env(env_id, max_episode_steps), records,
+                     *(() if saved is None else (saved["step"], saved["wall_time"])))
     if saved is None:
         model = sb3_model(method, env, seed, device)
     else:  # (its action noise and every setting come back with it)
@@ -196,7 +200,8 @@ def train_sb3(method: str, env_id: str, steps: int, seed: int = 0, checkpoint: P
                 model.save(model_bytes)
                 model.save_replay_buffer(replay_bytes)
                 save_checkpoint(checkpoint, {"method": method, "env_id": env_id, "model": model_bytes.getvalue(),
-                                             "replay": gzip.compress(replay_bytes.getvalue(), compresslevel=1), "records": [list(r) for r in records],
+                                             "replay": gzip.compress(replay_bytes.getvalue(), compresslevel=1),
+                                             "records": [list(r) for r in records],
                                              "step": env.step_count, "wall_time": env.elapsed()})
     finally:
         bar.close()

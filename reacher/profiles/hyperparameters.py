@@ -135,6 +135,15 @@ class Hyperparameters:
     angle_input: str = "raw"
     """How the vectorised learner's networks read the planar state's two angles: ``"raw"``, as θ/π
     (the thesis' observation, which jumps from +1 to −1 where an angle wraps), or ``"cos_sin"``."""
+    keypoint_temperature: float = 1.0
+    """The keypoint encoder's softmax temperature at the start (then learnt). Near 1 the softmax
+    over a fresh encoder's maps is nearly uniform and every keypoint sits near the image's centre;
+    small, each keypoint starts on its map's brightest cells."""
+    reconstruction_weight: float = 0.0
+    """From frames: the weight of a spatial autoencoder's loss added to the critic's (Finn et al.
+    2016, "Deep spatial autoencoders for visuomotor learning"): a linear decoder reconstructs the
+    frame, pooled to half its side, from the encoder's keypoints, which pushes them onto what
+    moves and where it is. Pixels only: no state is read. 0: none."""
 
     def __post_init__(self) -> None:
         for name, allowed in CHOICES.items():
@@ -225,13 +234,16 @@ HYPERPARAMETER_SOURCES: dict[str, str] = {
     "num_envs": "beyond the thesis (FastTD3, Parallel Q-Learning: many environments, one learner)",
     "updates_per_step": "beyond the thesis (FastTD3's updates per vector step)",
     "angle_input": "beyond the thesis (cos and sin of each angle: no jump where it wraps); raw: the thesis' state",
+    "keypoint_temperature": "beyond the thesis (Levine et al. 2016 learn it; the start is ours)",
+    "reconstruction_weight": "beyond the thesis (Finn et al. 2016's spatial autoencoder, on pixels only)",
 }
 """Where each hyperparameter's value comes from (the source column of tab:hyperparameters)."""
 
 ADDED_HYPERPARAMETERS: tuple[str, ...] = (
     "schedule", "worker_replay", "encoder", "conv_layers", "centred_input", "trunk_features", "n_step",
     "exploration", "gaussian_sigma", "exploration_decay_steps", "twin_critics", "augmentation_pad",
-    "conv_output", "num_envs", "updates_per_step", "angle_input")
+    "conv_output", "num_envs", "updates_per_step", "angle_input", "reconstruction_weight",
+    "keypoint_temperature")
 """Fields added to :class:`Hyperparameters` after the first records were committed. A run's key
 hashes every hyperparameter; these leave the hash while they hold their default, so that adding
 a field keeps every existing run's key (:func:`key_hyperparameters`). Append, never remove."""
@@ -274,7 +286,8 @@ PIXEL_LEARNER_SOURCES: dict[str, str] = {
     "encoder": "DrQ-v2 (one encoder, trained by the critic); ablated: separate fronts",
     "centred_input": "DrQ-v2 (x/255 − 0.5)",
     "trunk_features": "DrQ-v2 (50); ablated: no trunk",
-    "conv_layers": "ours: the cheapest encoder measured (bench/bench_pixel_learner.py); DrQ-v2 has four 3×3 layers of 32",
+    "conv_layers": "ours: the cheapest encoder measured (bench/bench_pixel_learner.py); DrQ-v2 has four 3×3 layers "
+                   "of 32",
     "actor_hidden": "DrQ-v2's shape (1024 wide there), narrower for a 4-dimensional task",
     "critic_hidden": "DrQ-v2's shape (1024 wide there), narrower for a 4-dimensional task",
     "n_step": "DrQ-v2 (3); ablated: one-step returns",
@@ -327,15 +340,17 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "updates_per_step": "measured on this CPU; FastTD3 2–8",
     "batch_size": "measured on this CPU (FastTD3: 32 768 on a GPU)",
     "replay_size": "ours (200 000 transitions: every step of a 10-minute run)",
-    "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)", "gamma": "DrQ-v2 and FastTD3 (0.99)",
-    "critic_l2": "TD3 (none)", "actor_learning_rate": "TD3's 1e-3 (measured here against 3e-4: bench/bench_time_to_reach.py)",
+    "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)",
+    "gamma": "DrQ-v2 and FastTD3 (0.99)", "critic_l2": "TD3 (none)",
+    "actor_learning_rate": "TD3's 1e-3 (measured here against 3e-4: bench/bench_time_to_reach.py)",
     "critic_learning_rate": "TD3's 1e-3 (measured here against 3e-4: bench/bench_time_to_reach.py)",
     "tau": "DrQ-v2 (0.01)", "actor_hidden": "measured on this CPU (128 against 256 wide)",
     "critic_hidden": "measured on this CPU (128 against 256 wide)", "random_warmup": "SB3's learning_starts",
     "warmup_steps": "ours (5 000 steps: 156 vector steps of 32 arms)",
     "exploration": "FastTD3 (Gaussian noise, a fixed σ per environment)",
     "exploration_scales": "FastTD3 (σ from 0.001 to 0.4 across environments); ours 0.05–0.5",
-    "angle_input": "ours: cos and sin of each angle (measured, seeds 0 and 1: 448 000 steps to reach against 896 000 and 736 000 raw)",
+    "angle_input": "ours: cos and sin of each angle (measured, seeds 0 and 1: 448 000 steps to reach against 896 000 "
+                   "and 736 000 raw)",
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
     "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "DrQ-v2 (50)",
     "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1: 17×17 maps",

@@ -13,8 +13,8 @@ import pandas as pd
 from reacher.reporting import thesis
 from reacher.experiments import EXPERIMENTS, load_records
 from reacher.profiles import Profile
-from reacher.reporting.success import (CONSTANT_COLUMN, REFERENCES, best_constant, marked_scores, our_protocol, reference_levels,
-                                       reference_scores, score_summary, verdict)
+from reacher.reporting.success import (CONSTANT_COLUMN, REFERENCES, best_constant, marked_scores, our_protocol,
+                                       reference_levels, reference_scores, score_summary, verdict)
 
 THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
     # (section, thesis row, our experiment or None, the thesis' mean in %, the thesis' protocol)
@@ -23,7 +23,8 @@ THESIS_ROWS: list[tuple[str, str, str | None, float, str]] = [
          "physical_inverse_model_dart"], thesis.PHYSICAL_STATES.itertuples())],
     *[("6.2", row.experiment, f"hybrid_{name}", row.mean, row.protocol) for name, row in zip(
         ["internal_background", "internal_clean", "autoencoder_background", "autoencoder_clean",
-         "autoencoder_background_mean", "forward_background", "forward_clean"], thesis.hybrid_thesis_table().itertuples())],
+         "autoencoder_background_mean", "forward_background", "forward_clean"],
+        thesis.hybrid_thesis_table().itertuples())],
     *[("6.3", row.experiment, name, row.mean, row.protocol) for name, row in zip(
         ["pixels_autoencoder"], thesis.pixels_thesis_table().itertuples())],
     *[("6.3", row.experiment, name, row.mean, row.protocol) for name, row in zip(
@@ -40,9 +41,11 @@ def comparison_table(profile: Profile, fallback: Profile | None = None) -> pd.Da
     ``fallback``'s records where given (column ``records`` names the profile read)."""
     references = {name: load_records(name, profile) or (load_records(name, fallback) if fallback else [])
                   for name in REFERENCES}
-    random, corners, best_steps = reference_levels(score_summary(reference_scores({n: r for n, r in references.items() if r})))
+    random, corners, best_steps = reference_levels(
+        score_summary(reference_scores({n: r for n, r in references.items() if r})))
     best = best_constant(references)
-    columns = ["n", "mean", "SD", "interval", "low", "high", "mean steps", "runs at a corner", CONSTANT_COLUMN, "direct reach"]
+    columns = ["n", "mean", "SD", "interval", "low", "high", "mean steps", "runs at a corner", CONSTANT_COLUMN,
+               "direct reach"]
     rows = []
     for section, label, name, thesis_mean, thesis_protocol in THESIS_ROWS:
         source = profile
@@ -69,4 +72,5 @@ def raw_scores(profile: Profile, sections: tuple[str, ...] = ("6.1", "6.2", "6.3
     scores = scores.assign(section=scores["experiment"].map(lambda name: EXPERIMENTS[name].thesis_section),
                            experiment=scores["label"], **{"success %": 100 * scores["success_rate"]})
     return scores.rename(columns={"test_seed": "test seed", "mean_steps": "mean steps"})[
-        ["section", "experiment", "run", "seed", "test", "episodes", "success %", "mean steps", "corner", "direct reach"]]
+        ["section", "experiment", "run", "seed", "test", "episodes", "success %", "mean steps", "corner",
+         "direct reach"]]

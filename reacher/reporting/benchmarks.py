@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 import pandas as pd
 import torch
+from tqdm.auto import tqdm
 
 from reacher.device import one_torch_thread
 from reacher.envs.dart import DartReacherEnv
@@ -91,7 +92,8 @@ def planar_throughput(seconds: float = 2.0, batch: int = 4096, device: torch.dev
     render_batch = min(batch, 1024)  # past ~1000 frames a batch the fast renderer is no faster
     for noise in (False, True):
         label = "with noise" if noise else "no noise"
-        rows.append(("MatplotlibRenderer", label, 1, _renderer_rate(MatplotlibRenderer(64, noise), seconds, 1), "frames/s"))
+        rows.append(("MatplotlibRenderer", label, 1, _renderer_rate(MatplotlibRenderer(64, noise), seconds, 1),
+                     "frames/s"))
         rows.append(("FastRenderer", label, render_batch,
                      _renderer_rate(FastRenderer(64, noise), seconds, render_batch), "frames/s"))
     return pd.DataFrame(rows, columns=["what", "observation", "arms", "rate", "unit"])
@@ -136,15 +138,16 @@ def parallel_throughput(env_id: str, env_kwargs: dict, counts: list[int], second
     """
     local = make_env(env_id, **env_kwargs)
     rows = [("local", 1, _rollout_rate([local], seconds))]
-    for count in counts:
-        for mode, make in (("AsyncEnvironment", lambda: AsyncEnvironment(env_id, **env_kwargs)),
-                           ("server", lambda: RemoteEnv(*server_address, env_id, **env_kwargs))):
-            envs = [make() for _ in range(count)]
-            try:
-                rows.append((mode, count, _rollout_rate(envs, seconds)))
-            finally:
-                for env in envs:
-                    env.close()
+    modes = (("AsyncEnvironment", lambda: AsyncEnvironment(env_id, **env_kwargs)),
+             ("server", lambda: RemoteEnv(*server_address, env_id, **env_kwargs)))
+    for count, (mode, make) in tqdm([(count, mode) for count in counts for mode in modes],
+                                    desc=f"throughput, {env_id}", unit="setting", leave=False):
+        envs = [make() for _ in range(count)]
+        try:
+            rows.append((mode, count, _rollout_rate(envs, seconds)))
+        finally:
+            for env in envs:
+                env.close()
     return pd.DataFrame(rows, columns=["mode", "N", "steps/s"])
 
 
@@ -227,7 +230,8 @@ def training_throughput(steps: int, workers: int = 16, env_id: str = "reacher/Pl
     model.learn(steps, reset_num_timesteps=False)
     sb3 = steps / (time.perf_counter() - start)
     rows = [("DDPG (ours)", 1, "", ours, ours, ours), ("DDPG (Stable-Baselines3)", 1, "", sb3, sb3, sb3)]
-    for name, algorithm in (("distributed DDPG", "distributed_ddpg"), ("asynchronous DDPG", "async_ddpg")):
+    for name, algorithm in tqdm((("distributed DDPG", "distributed_ddpg"), ("asynchronous DDPG", "async_ddpg")),
+                                desc="training throughput, parallel variants", unit="variant", leave=False):
         overall, steady = parallel_training_rate(algorithm, steps * workers, workers, env_id)
         rows.append((name, workers, "processes", overall, steady, steady / hp.update_every))
     return pd.DataFrame(rows, columns=["algorithm", "workers", "schedule", "steps/s (whole run)", "steps/s (steady)",
@@ -245,19 +249,20 @@ def schedule_throughput(steps: int, pixel_steps: int, workers: int = 16) -> pd.D
 
     cores = {"processes": min(workers, os.cpu_count() or 1), "lockstep": 1}
     rows = []
-    for observation, env_id, n in (("physical states", "reacher/PlanarReacher-v0", steps),
-                                   ("pixels", "reacher/PixelPlanarReacher-v0", pixel_steps)):
-        for algorithm in PARALLEL_ALGORITHMS:
-            for schedule in ("processes", "lockstep"):
-                overall, steady = parallel_training_rate(algorithm, n, workers, env_id, schedule)
-                rows.append({"algorithm": algorithm, "observation": observation, "schedule": schedule,
-                             "workers": workers, "steps": n, "cores": cores[schedule], "steps/s (whole run)": overall,
-                             "steps/s (steady)": steady, "per core (whole run)": overall / cores[schedule],
-                             "per core (steady)": steady / cores[schedule]})
+    settings = [(observation, env_id, n, algorithm, schedule)
+                for observation, env_id, n in (("physical states", "reacher/PlanarReacher-v0", steps),
+                                               ("pixels", "reacher/PixelPlanarReacher-v0", pixel_steps))
+                for algorithm in PARALLEL_ALGORITHMS for schedule in ("processes", "lockstep")]
+    for observation, env_id, n, algorithm, schedule in tqdm(settings, desc="schedules", unit="run", leave=False):
+        overall, steady = parallel_training_rate(algorithm, n, workers, env_id, schedule)
+        rows.append({"algorithm": algorithm, "observation": observation, "schedule": schedule,
+                     "workers": workers, "steps": n, "cores": cores[schedule], "steps/s (whole run)": overall,
+                     "steps/s (steady)": steady, "per core (whole run)": overall / cores[schedule],
+                     "per core (steady)": steady / cores[schedule]})
     table = pd.DataFrame(rows)
     for column in ("whole run", "steady"):
-        per_core = table.pivot_table(index=["algorithm", "observation"], columns="schedule", values=f"per core ({column})",
-                                     dropna=False)
+        per_core = table.pivot_table(index=["algorithm", "observation"], columns="schedule",
+                                     values=f"per core ({column})", dropna=False)
         ratio = (per_core["lockstep"] / per_core["processes"]).rename(f"speedup per core ({column})")
         table = table.merge(ratio.reset_index(), on=["algorithm", "observation"])
     return table
@@ -267,9 +272,12 @@ def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
     """The ratios of a :func:`planar_throughput` table that the issue's targets are about."""
     rate = lambda what, observation: float(table.query("what == @what and observation == @observation")["rate"].iloc[0])  # noqa: E731
     rows = [
-        ("fast / matplotlib renderer, no noise", rate("FastRenderer", "no noise") / rate("MatplotlibRenderer", "no noise")),
-        ("fast / matplotlib renderer, with noise", rate("FastRenderer", "with noise") / rate("MatplotlibRenderer", "with noise")),
-        ("batched / single environment, state", rate("PlanarReacherVecEnv", "state") / rate("PlanarReacherEnv", "state")),
+        ("fast / matplotlib renderer, no noise",
+         rate("FastRenderer", "no noise") / rate("MatplotlibRenderer", "no noise")),
+        ("fast / matplotlib renderer, with noise",
+         rate("FastRenderer", "with noise") / rate("MatplotlibRenderer", "with noise")),
+        ("batched / single environment, state",
+         rate("PlanarReacherVecEnv", "state") / rate("PlanarReacherEnv", "state")),
         ("batched / single environment, pixels",
          rate("PlanarReacherVecEnv", "pixels") / rate("PlanarReacherEnv", "pixels (fast renderer)")),
     ]
@@ -277,7 +285,8 @@ def planar_speedups(table: pd.DataFrame) -> pd.DataFrame:
 
 
 @one_torch_thread()
-def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
+def wall_time_by_workers(steps: int, worker_counts: list[int],
+                         env_id: str = "reacher/PlanarReacher-v0") -> pd.DataFrame:
     """Wall time of one training of ``steps`` environment steps: the baseline's, and the
     asynchronous variant's with each of ``worker_counts`` workers (start-up included, seed 0).
 
@@ -288,12 +297,14 @@ def wall_time_by_workers(steps: int, worker_counts: list[int], env_id: str = "re
     from reacher.learning.training import train
 
     rows = []
-    for algorithm, workers in [("ddpg", 1)] + [("async_ddpg", n) for n in worker_counts]:
+    for algorithm, workers in tqdm([("ddpg", 1)] + [("async_ddpg", n) for n in worker_counts],
+                                   desc="wall time by workers", unit="run", leave=False):
         start = time.perf_counter()
         train(algorithm, env_id, steps=steps, seed=0, device="cpu", progress=False,
               **({"workers": workers} if algorithm != "ddpg" else {}))
         seconds = time.perf_counter() - start
-        rows.append(("DDPG baseline" if algorithm == "ddpg" else "asynchronous DDPG", workers, steps, seconds, steps / seconds))
+        rows.append(("DDPG baseline" if algorithm == "ddpg" else "asynchronous DDPG", workers, steps, seconds,
+                     steps / seconds))
     table = pd.DataFrame(rows, columns=["algorithm", "workers", "steps", "wall time (s)", "steps/s"])
     table["speed-up over the baseline"] = table["wall time (s)"].iloc[0] / table["wall time (s)"]
     return table
@@ -310,9 +321,10 @@ def encoded_training_throughput(model_path: str | Path, steps: int, background_n
 
     hp = Hyperparameters()
     rates = {}
-    for name, env_id, kwargs in (("physical states", "reacher/PlanarReacher-v0", {}),
-                                 ("encoded pixels", "reacher/EncodedPlanarReacher-v0",
-                                  {"model": str(model_path), "background_noise": background_noise})):
+    for name, env_id, kwargs in tqdm((("physical states", "reacher/PlanarReacher-v0", {}),
+                                      ("encoded pixels", "reacher/EncodedPlanarReacher-v0",
+                                       {"model": str(model_path), "background_noise": background_noise})),
+                                     desc="encoded training throughput", unit="run", leave=False):
         agent = DDPG(env_id, hp, seed=0, device=device, env_kwargs=kwargs)
         agent.learn(hp.warmup_steps, progress=False)
         start = time.perf_counter()
@@ -333,7 +345,7 @@ def pixel_training_throughput(steps: int, workers: int = 2, device: str = "cpu")
     from reacher.profiles import get_hyperparameters
 
     rows = []
-    for algorithm, learner in ALGORITHMS.items():
+    for algorithm, learner in tqdm(ALGORITHMS.items(), desc="pixel training throughput", unit="learner", leave=False):
         rates = {}
         for observation, env_id in (("physical states", "reacher/PlanarReacher-v0"),
                                     ("pixels", "reacher/PixelPlanarReacher-v0")):
@@ -349,6 +361,7 @@ def pixel_training_throughput(steps: int, workers: int = 2, device: str = "cpu")
             agent.learn(warmup + steps, progress=False)
             rates[observation] = steps / (time.perf_counter() - start)
         baseline = rates.get("physical states", float("nan"))
-        rows += [{"learner": algorithm, "observation": observation, "workers": workers if learner.parallel else 1, "steps/s": rate, "share of physical states": rate / baseline}
+        rows += [{"learner": algorithm, "observation": observation, "workers": workers if learner.parallel else 1,
+                  "steps/s": rate, "share of physical states": rate / baseline}
                  for observation, rate in rates.items()]
     return pd.DataFrame(rows)

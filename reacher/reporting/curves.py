@@ -32,7 +32,8 @@ def curve_table(records: dict[str, list[dict]], best: tuple[float, float] | None
             if "curve" not in diagnostics:
                 continue
             points = [diagnostics["early"], *diagnostics["curve"]]
-            final = {**diagnostics["final"], **record["tests"][0], "training_wall_time": record.get("training_wall_time")}
+            final = {**diagnostics["final"], **record["tests"][0],
+                     "training_wall_time": record.get("training_wall_time")}
             for point in [*points, final]:
                 reach = direct_reach(point, constants) if "episode_steps" in point else None
                 rows.append({"experiment": name, "label": record["label"], "run": record["run"], "step": point["step"],
@@ -98,8 +99,8 @@ def saturation_curves(curves: pd.DataFrame, profile: str) -> Figure:
             saturated_ax.plot(run["step"], run["saturated share"], color=colour, marker=".", label=legend, alpha=0.8)
             spread_ax.plot(run["step"], run["action spread"], color=colour, marker=".", label=legend, alpha=0.8)
     spread_ax.axhline(CONSTANT_SPREAD, color="grey", ls=":", lw=1)
-    saturated_ax.set(xlabel="environment steps", ylabel="share of probe frames, both actions saturated", ylim=(-0.02, 1.02),
-                     title=f"saturation ({profile})")
+    saturated_ax.set(xlabel="environment steps", ylabel="share of probe frames, both actions saturated",
+                     ylim=(-0.02, 1.02), title=f"saturation ({profile})")
     spread_ax.set(xlabel="environment steps", ylabel="action spread (the larger action SD across probe frames)",
                   title=f"action spread ({profile}; dotted: a constant)")
     _legend_below(figure, saturated_ax)
@@ -135,8 +136,9 @@ def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 
             curve = (f"{len(hit)} of {len(runs)} runs reach (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}), "
                      f"the first after {int(hit.min()):,} steps")
         else:
-            curve = (f"none of {len(runs)} runs reaches (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}); the best "
-                     f"direct reach {runs['best direct reach'].max():.1f} % by step {int(runs['last step tested'].max()):,}")
+            curve = (f"none of {len(runs)} runs reaches (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}); "
+                     f"the best direct reach {runs['best direct reach'].max():.1f} % by step "
+                     f"{int(runs['last step tested'].max()):,}")
         parts.append(f"{label} (n = {row['n']}): {curve}; final mean steps {row['mean steps']:.0f}, "
                      f"{row[CONSTANT_COLUMN] or 'not diagnosed'} acting as a constant; {row['reaches']}")
     return "; ".join(parts) + "." if parts else "No runs yet."
@@ -147,7 +149,8 @@ def saturation_sentence(thesis_records: dict[str, list[dict]], curves: pd.DataFr
     where their records are diagnosed) beside those of each experiment of ``curves``."""
     parts = []
     for runs in thesis_records.values():
-        final = [r["diagnostics"]["final"] for r in runs if (r.get("diagnostics") or {}).get("final", {}).get("action_spread") is not None]
+        final = [r["diagnostics"]["final"] for r in runs
+                 if (r.get("diagnostics") or {}).get("final", {}).get("action_spread") is not None]
         if not runs:
             continue
         label = runs[0]["label"]
@@ -155,14 +158,15 @@ def saturation_sentence(thesis_records: dict[str, list[dict]], curves: pd.DataFr
             parts.append(f"{label}: its records predate the diagnostics")
             continue
         parts.append(f"{label}: saturated share {np.mean([d['saturated_share'] for d in final]):.2f}, spread "
-                     f"{np.mean([d['action_spread'] for d in final]):.3f}, {sum(d['constant'] for d in final)} of {len(final)} "
-                     "acting as a constant")
+                     f"{np.mean([d['action_spread'] for d in final]):.3f}, "
+                     f"{sum(d['constant'] for d in final)} of {len(final)} acting as a constant")
     last = curves.sort_values("step").groupby(["label", "run"], sort=False).tail(1)
     for label, group in last.groupby("label", sort=False):
         parts.append(f"{label}: saturated share {group['saturated share'].mean():.2f}, spread "
-                     f"{group['action spread'].mean():.3f}, {int(group['constant'].sum())} of {len(group)} acting as a constant")
+                     f"{group['action spread'].mean():.3f}, {int(group['constant'].sum())} of {len(group)} "
+                     "acting as a constant")
     return ("Final actors (means over runs): " + "; ".join(parts) + ".") if parts else "No diagnosed runs yet."
 
 
-__all__ = ["CURVE_COLUMNS", "REACH_DIRECT", "REACH_STEPS", "curve_table", "first_reach", "reach_curves", "reach_sentences", "saturation_curves",
-           "saturation_sentence"]
+__all__ = ["CURVE_COLUMNS", "REACH_DIRECT", "REACH_STEPS", "curve_table", "first_reach", "reach_curves",
+           "reach_sentences", "saturation_curves", "saturation_sentence"]

@@ -48,7 +48,8 @@ def reference_policy_table(profile: Profile) -> tuple[pd.DataFrame, np.ndarray, 
     }
     rows = []
     for name, (policy, action) in policies.items():
-        result = evaluate_policy(policy, "reacher/PlanarReacher-v0", episodes=profile.reference_episodes, seed=profile.seed)
+        result = evaluate_policy(policy, "reacher/PlanarReacher-v0", episodes=profile.reference_episodes,
+                                 seed=profile.seed)
         rows.append({"policy": name, "action": action, "episodes": result.episodes,
                      "success rate": result.success_rate, "mean steps": result.mean_steps})
     return pd.DataFrame(rows).merge(PROTOTYPE_REFERENCE_POLICIES, on="policy"), best, grid
@@ -60,7 +61,8 @@ def dart_reference_table(profile: Profile) -> pd.DataFrame:
     rows = []
     for name, policy in {"uniformly random": RandomPolicy(profile.seed),
                          "constant (0.3, 0.1)": ConstantPolicy(np.array([0.3, 0.1]))}.items():
-        result = evaluate_policy(policy, "reacher/DartReacher-v0", episodes=profile.dart_reference_episodes, seed=profile.seed)
+        result = evaluate_policy(policy, "reacher/DartReacher-v0", episodes=profile.dart_reference_episodes,
+                                 seed=profile.seed)
         rows.append({"policy": name, "episodes": result.episodes, "success rate": result.success_rate,
                      "mean steps": result.mean_steps})
     return pd.DataFrame(rows)
@@ -102,7 +104,8 @@ def constant_action_grid(grid: pd.DataFrame, episodes: int, tables_best: tuple[f
         if same:
             ax.lines[-1].set_label(ax.lines[-1].get_label() + "\n(the success tables' best constant action too)")
         else:
-            near = grid.iloc[((grid["shoulder"] - tables_best[0]) ** 2 + (grid["elbow"] - tables_best[1]) ** 2).argmin()]
+            near = grid.iloc[((grid["shoulder"] - tables_best[0]) ** 2
+                              + (grid["elbow"] - tables_best[1]) ** 2).argmin()]
             ax.plot(*tables_best, "D", mfc="none", mec="magenta", mew=1.6, markersize=9, ls="",
                     label=f"the success tables' best constant action ({tables_best[0]:.2f}, {tables_best[1]:.2f}),\n"
                           f"its own search on other episodes; here {near['success_rate']:.0%}, "

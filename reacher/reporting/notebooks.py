@@ -81,8 +81,8 @@ def notebook_profile(profile: Any, overrides: Any = None, **parameters: Any) -> 
         try:
             overrides = json.loads(overrides) if overrides.strip() else {}
         except json.JSONDecodeError as error:
-            raise ValueError(f"notebook parameter overrides={overrides!r} is not JSON ({error.msg}); expected a mapping "
-                             f"such as {{\"reference_episodes\": 100}}, or its JSON string") from None
+            raise ValueError(f"notebook parameter overrides={overrides!r} is not JSON ({error.msg}); expected a "
+                             f"mapping such as {{\"reference_episodes\": 100}}, or its JSON string") from None
     if overrides is None:
         overrides = {}
     if not isinstance(overrides, Mapping):
@@ -120,9 +120,9 @@ def records_or_quick(names: list[str], profile: Profile, **run_arguments: Any) -
         where = f"the {shown.name!r} profile" + (f" (nor at {profile.name!r})" if shown is not profile else "")
         raise LookupError(
             f"no runs of {missing} at {where}, and this section needs them all: they cost more than "
-            f"unasked_core_hours={profile.unasked_core_hours:g} lets a notebook compute, or overrides changed their keys. "
-            f"Compute them with `python -m reacher.experiments run {' '.join(missing)} --profile {shown.name}` (an override "
-            f"as `--set NAME=VALUE`), or give the notebook a larger unasked_core_hours")
+            f"unasked_core_hours={profile.unasked_core_hours:g} lets a notebook compute, or overrides changed their "
+            f"keys. Compute them with `python -m reacher.experiments run {' '.join(missing)} --profile {shown.name}` "
+            f"(an override as `--set NAME=VALUE`), or give the notebook a larger unasked_core_hours")
     return records, shown
 
 
@@ -170,7 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--profile", default="quick", choices=sorted(PROFILES))
     parser.add_argument("--rerun", action="store_true", help="recompute results that are already cached")
     parser.add_argument("--remeasure", action="store_true",
-                        help="measure the machine-dependent tables (throughput, speed) anew instead of reading the committed ones")
+                        help="measure the machine-dependent tables (throughput, speed) anew instead of reading the "
+                             "committed ones")
     parser.add_argument("--only", nargs="*", default=None, help="notebook numbers or names (default: all)")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=JSON", help="further notebook parameters")
     args = parser.parse_args(argv)

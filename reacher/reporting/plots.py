@@ -77,16 +77,19 @@ def labelled_physical_states(frame: np.ndarray, angles: np.ndarray, target: np.n
     ax.plot([0, 0.3], [0, 0], ls="--", color=colour, lw=1)
     ax.add_patch(Arc((0, 0), 0.36, 0.36, theta1=min(0, math.degrees(shoulder)), theta2=max(0, math.degrees(shoulder)),
                      color=colour, lw=1.5))
-    ax.annotate(r"$\theta_1$", xy=0.25 * np.array([math.cos(shoulder / 2), math.sin(shoulder / 2)]), color=colour, fontsize=14)
+    ax.annotate(r"$\theta_1$", xy=0.25 * np.array([math.cos(shoulder / 2), math.sin(shoulder / 2)]), color=colour,
+                fontsize=14)
     ext = elbow + 0.25 * np.array([math.cos(shoulder), math.sin(shoulder)])
     ax.plot([elbow[0], ext[0]], [elbow[1], ext[1]], ls="--", color=colour, lw=1)
     start, end = sorted((math.degrees(shoulder), math.degrees(shoulder + elbow_angle)))
     ax.add_patch(Arc(tuple(elbow), 0.3, 0.3, theta1=start, theta2=end, color=colour, lw=1.5))
     middle = shoulder + elbow_angle / 2
-    ax.annotate(r"$\theta_2$", xy=elbow + 0.2 * np.array([math.cos(middle), math.sin(middle)]), color=colour, fontsize=14)
+    ax.annotate(r"$\theta_2$", xy=elbow + 0.2 * np.array([math.cos(middle), math.sin(middle)]), color=colour,
+                fontsize=14)
     ax.plot([target[0], target[0]], [-1, target[1]], ls=":", color="tab:cyan", lw=1)
     ax.plot([-1, target[0]], [target[1], target[1]], ls=":", color="tab:cyan", lw=1)
-    ax.annotate(f"target ({target[0]:.2f}, {target[1]:.2f})", xy=target + np.array([0.06, 0.06]), color="tab:cyan", fontsize=11)
+    ax.annotate(f"target ({target[0]:.2f}, {target[1]:.2f})", xy=target + np.array([0.06, 0.06]), color="tab:cyan",
+                fontsize=11)
     ax.annotate("gripper", xy=gripper + np.array([0.05, -0.1]), color="white", fontsize=10)
     ax.set_xlim(-1, 1)
     ax.set_ylim(-1, 1)
@@ -97,8 +100,8 @@ def labelled_physical_states(frame: np.ndarray, angles: np.ndarray, target: np.n
     return figure
 
 
-REFERENCE_STYLES = (("--", "tab:gray"), (":", "tab:green"), ("-.", "tab:orange"), ((0, (5, 1, 1, 1, 1, 1)), "tab:purple"),
-                    ((0, (1, 3)), "tab:brown"))
+REFERENCE_STYLES = (("--", "tab:gray"), (":", "tab:green"), ("-.", "tab:orange"),
+                    ((0, (5, 1, 1, 1, 1, 1)), "tab:purple"), ((0, (1, 3)), "tab:brown"))
 """Line styles and colours of the reference levels, in the order a figure gets them (no red: corner runs are red)."""
 
 
@@ -112,8 +115,9 @@ def reference_success_levels(table: pd.DataFrame) -> dict[str, float]:
     from reacher.reporting.success import CONSTANT_LABEL, RANDOM_LABEL, corner_label
 
     rows = table.set_index("experiment")["mean"]
-    levels = {name: float(rows[label]) for name, label in (("random policy", RANDOM_LABEL),
-                                                           ("best constant action", CONSTANT_LABEL)) if label in rows.index}
+    levels = {name: float(rows[label])
+              for name, label in (("random policy", RANDOM_LABEL), ("best constant action", CONSTANT_LABEL))
+              if label in rows.index}
     corners: dict[float, list[str]] = {}
     for corner in CORNERS:
         if corner_label(corner) in rows.index:
@@ -124,7 +128,8 @@ def reference_success_levels(table: pd.DataFrame) -> dict[str, float]:
 
 
 def _reference_lines(ax, references: dict[str, float], horizontal: bool, scale: float = 1.0, unit: str = " %") -> list:
-    """``references`` (label → level) as lines across ``ax`` (:data:`REFERENCE_STYLES`); returns their legend handles."""
+    """``references`` (label → level) as lines across ``ax`` (:data:`REFERENCE_STYLES`); returns their legend
+    handles."""
     handles = []
     for (label, level), (style, colour) in zip(references.items(), REFERENCE_STYLES):
         draw = ax.axhline if horizontal else ax.axvline
@@ -213,7 +218,6 @@ def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
     sizes = sorted(set(runs.groupby(["variant", "cell"]).size()))
     figure, axes = plt.subplots(len(variants), 2, figsize=(12, 3.6 * len(variants) + 1.2), squeeze=False,
                                 layout="constrained")
-    chance = None
     for row, variant in zip(axes, variants):
         part = runs[runs["variant"] == variant]
         cells = list(dict.fromkeys(part["cell"]))
@@ -229,7 +233,7 @@ def ablation_figure(runs: pd.DataFrame, references: dict[str, float]) -> Figure:
         row[0].set_title(f"{words}: each run's test mean steps", fontsize=10)
         row[1].scatter(x - 0.1, part["early agreement"], facecolors="none", edgecolors="tab:blue", s=18, zorder=3)
         row[1].scatter(x + 0.1, part["agreement"], color="tab:blue", s=18, zorder=3)
-        chance = row[1].axhline(0.5, color="grey", linestyle="--", linewidth=1)
+        row[1].axhline(0.5, color="grey", linestyle="--", linewidth=1)
         row[1].set_ylabel("share with sign ∂Q/∂a = sign ∂r/∂a", fontsize=9)
         row[1].set_title(f"{words}: the critic's action gradient against the reward's", fontsize=10)
         for ax in row:
@@ -336,7 +340,8 @@ def pretraining_losses(curves: dict[str, pd.DataFrame], columns: int = 4) -> Fig
         groups = [[members[0]]]
         for member in members[1:]:
             scale = float(np.nanmedian(groups[-1][0][1][loss]))
-            (groups.append([member]) if float(np.nanmedian(member[1][loss])) > 100 * scale else groups[-1].append(member))
+            (groups.append([member]) if float(np.nanmedian(member[1][loss])) > 100 * scale
+             else groups[-1].append(member))
         panels += [(loss, group, len(groups) > 1) for group in groups]
     rows = math.ceil(len(panels) / columns)
     columns = math.ceil(len(panels) / rows)  # balanced: 5 panels as 3 + 2, not 4 + 1
@@ -423,7 +428,8 @@ def thesis_comparison(table: pd.DataFrame, references: dict[str, float] | None =
     axes[-1, 0].set_xlabel("test success (%)")
     others = [source for source in sources if source != profile]
     handles = [Line2D([], [], ls="", marker="x", color="tab:gray", label="thesis (mean)"),
-               Line2D([], [], ls="-", marker="o", color="tab:blue", label=f"ours, {profile} records (mean and interval)")]
+               Line2D([], [], ls="-", marker="o", color="tab:blue",
+                      label=f"ours, {profile} records (mean and interval)")]
     handles += [Line2D([], [], ls="-", marker="s", color="tab:blue", mfc="white",
                        label=f"ours, {source} records: no {profile} records of the row yet") for source in others]
     handles += [Line2D([], [], ls="", marker="o", color="tab:red", label="ours, every run at a corner"),
@@ -432,7 +438,8 @@ def thesis_comparison(table: pd.DataFrame, references: dict[str, float] | None =
     handles += [Line2D([], [], color=colour, ls=style, lw=1.2, label=f"{label} ({level:.0f} %)")
                 for (label, level), (style, colour) in zip((references or {}).items(), REFERENCE_STYLES)]
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
-    mixed = f"; rows without {profile} records from the {' and '.join(others)} profile's (hollow squares)" if others else ""
+    mixed = (f"; rows without {profile} records from the {' and '.join(others)} profile's (hollow squares)"
+             if others else "")
     figure.suptitle(f"The thesis' chapter 6 against ours, profile {profile}{mixed}\nour interval: bootstrap 95 % "
                     "from n = 5, the range for n = 2–4, none for n = 1; lines: the reference policies' test success",
                     fontsize=10)

@@ -42,7 +42,8 @@ def results_block(root: Path | None = None) -> str:
     lines = [BEGIN, ""]
     full = root / "results" / "full" / "tables" / "experimentsPhysicalStates.csv"
     if full.exists():
-        lines += ["Thesis 6.1 at its budget (15 runs × 1.6 M steps planned; n: the runs notebook 04 last read at `full`), from",
+        lines += ["Thesis 6.1 at its budget (15 runs × 1.6 M steps planned; n: the runs notebook 04 last read at "
+                  "`full`), from",
                   f"[`{full.relative_to(root)}`]({full.relative_to(root)}):", "",
                   "| algorithm | n | success (mean, interval) | mean steps | runs at a corner | thesis |",
                   "|---|---|---|---|---|---|", *_physical_rows(full), ""]
@@ -51,7 +52,8 @@ def results_block(root: Path | None = None) -> str:
         frame = pd.read_csv(end_to_end)
         corners = int((frame["runs at a corner"].astype(str).str.split(" of ").str[0].replace("not checked", "0")
                        .astype(int) > 0).sum())
-        lines += [f"End to end from pixels at quick ([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
+        lines += [f"End to end from pixels at quick "
+                  f"([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
                   f"{corners} of {len(frame)} rows have runs acting as a corner's constant action.", ""]
     benchmark = load_time_to_reach(root / "results" / "quick" / "time_to_reach.json")
     if benchmark is not None:
@@ -59,8 +61,8 @@ def results_block(root: Path | None = None) -> str:
         lines += ["Time to reach on one core (`bench/bench_time_to_reach.py`, "
                   f"{benchmark['machine']['platform']}):", ""]
         for _, row in reach.iterrows():
-            got = (f"median {row['median seconds']:.0f} CPU s ({row['seconds (range)']} s)" if pd.notna(row["median seconds"])
-                   else f"not within {row['cap (s)']:.0f} CPU s")
+            got = (f"median {row['median seconds']:.0f} CPU s ({row['seconds (range)']} s)"
+                   if pd.notna(row["median seconds"]) else f"not within {row['cap (s)']:.0f} CPU s")
             lines.append(f"- {row['learner']}: {row['reached']} seeds reached, {got}")
         lines.append("")
     return "\n".join([*lines, END])

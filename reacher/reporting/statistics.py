@@ -108,7 +108,8 @@ def field_statistics(scores: dict[str, np.ndarray | list[float]]) -> pd.DataFram
         b_low, b_high = bootstrap(x)
         rows.append({"experiment": label, "n": len(x), "mean": x.mean() if len(x) else math.nan,
                      "t 95 % low": t_low, "t 95 % high": t_high, "IQM": iqm(x) if len(x) else math.nan,
-                     "IQM 95 % low": b_low, "IQM 95 % high": b_high, "median": float(np.median(x)) if len(x) else math.nan})
+                     "IQM 95 % low": b_low, "IQM 95 % high": b_high,
+                     "median": float(np.median(x)) if len(x) else math.nan})
     return pd.DataFrame(rows)
 
 
@@ -168,5 +169,6 @@ def performance_profiles(marked: pd.DataFrame, profile: str) -> Figure:
     return figure
 
 
-__all__ = ["RESAMPLES", "ordering_tables", "performance_profiles", "run_scores", "bootstrap", "field_statistics", "improvement_interval", "improvement_table", "iqm",
-           "performance_profile", "probability_of_improvement", "student_t_quantile", "t_interval"]
+__all__ = ["RESAMPLES", "ordering_tables", "performance_profiles", "run_scores", "bootstrap", "field_statistics",
+           "improvement_interval", "improvement_table", "iqm", "performance_profile", "probability_of_improvement",
+           "student_t_quantile", "t_interval"]

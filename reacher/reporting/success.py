@@ -61,8 +61,8 @@ def our_protocol(name: str, profile: Profile, device: str = "cpu", done: int | N
             return f"{runs} run{'s' * (runs > 1)} × {learning}"
         pretrainings = run_specs(c["representation"]["experiment"], profile, device)
         p = pretrainings[0].config
-        return (f"{len(pretrainings)} pretraining{'s' * (len(pretrainings) > 1)} of {p['batches']:,} batches (memory of "
-                f"{p['memory']['episodes']} episodes) × {runs // len(pretrainings)} DDPG runs of {learning}")
+        return (f"{len(pretrainings)} pretraining{'s' * (len(pretrainings) > 1)} of {p['batches']:,} batches "
+                f"(memory of {p['memory']['episodes']} episodes) × {runs // len(pretrainings)} DDPG runs of {learning}")
     if "batches" in c:
         return (f"{runs} model{'s' * (runs > 1)} × {c['tests']} tests × {c['test_episodes']} episodes; "
                 f"{c['data_episodes']} random episodes, {c['batches']:,} batches of {c['batch_size']}")
@@ -83,7 +83,7 @@ def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | No
     scores = scores_table(records)
     constants = CORNERS + ((best,) if best is not None else ())
     corners, reach, constant, best_steps = [], [], [], []
-    for name, runs in records.items():
+    for _name, runs in records.items():
         for record in runs:
             planar = record["config"].get("env_id", PLANAR) in PLANAR_DYNAMICS
             final = (record.get("diagnostics") or {}).get("final", {})
@@ -161,7 +161,8 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
             if SAME_EPISODES_COLUMN in group and group[SAME_EPISODES_COLUMN].notna().all():
                 row[SAME_EPISODES_COLUMN] = group[SAME_EPISODES_COLUMN].mean()
             reach = group["direct reach"].dropna()
-            row["direct reach"] = (NOT_RECORDED if reach.empty else round(float(reach.mean()), 1) if len(reach) == len(group)
+            row["direct reach"] = (NOT_RECORDED if reach.empty
+                                   else round(float(reach.mean()), 1) if len(reach) == len(group)
                                    else f"{reach.mean():.1f} ({len(reach)} of {len(group)} tests)")
         rows.append(row)
     table = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
@@ -220,12 +221,14 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     has_thesis = thesis_mean is not None and not pd.isna(thesis_mean)
     single = "one run, no interval: " if n == 1 else ""
     beside = f" ({row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %)" if single and has_thesis else ""
-    corner_runs, constant_runs = corner_count(row.get("runs at a corner", "")), corner_count(row.get(CONSTANT_COLUMN, ""))
+    corner_runs = corner_count(row.get("runs at a corner", ""))
+    constant_runs = corner_count(row.get(CONSTANT_COLUMN, ""))
     if corner_runs is not None and corner_runs[0] == corner_runs[1]:
         return single + ("its actor is a corner's constant action" if n == 1 else "every run at a corner") + beside
     if constant_runs is not None and constant_runs[0] == constant_runs[1]:
         return single + ("its actor acts as one constant action" if n == 1 else "every run acts as a constant") + beside
-    caveats = [f"{k} of {m} runs {what}" for count, what in ((corner_runs, "at a corner"), (constant_runs, "acting as a constant"))
+    caveats = [f"{k} of {m} runs {what}"
+               for count, what in ((corner_runs, "at a corner"), (constant_runs, "acting as a constant"))
                if count is not None and count[0] for k, m in [count]]
     single += "".join(f"{caveat}; " for caveat in caveats)
     if random is not None and low <= random[2] and random[1] <= high:
@@ -238,7 +241,8 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
         return single + (f"no better than the best constant action (mean steps {row['mean steps']:.0f} ≥ "
                          f"{best_steps:.0f})") + beside
     where = "" if not corners else ("above every corner's level" if low > max(corners) else
-                                    "below every corner's level" if high < min(corners) else "between the corners' levels")
+                                    "below every corner's level" if high < min(corners) else
+                                    "between the corners' levels")
     if not has_thesis:
         return single + where
     if n == 1:
@@ -293,8 +297,9 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
 def success_table(records: dict[str, list[dict]], references: dict[str, list[dict]], profile: Profile,
                   thesis: pd.DataFrame | None = None, device: str = "cpu") -> pd.DataFrame:
     """A success-rate table: one row per label of ``records`` (experiment name → its runs; a name
-    without runs yet is a row with n = 0 and the verdict "no runs yet") beside the thesis' row (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference
-    policies of ``references`` and the four corners as rows, each with its protocol, corner runs,
+    without runs yet is a row with n = 0 and the verdict "no runs yet") beside the thesis' row
+    (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference policies of
+    ``references`` and the four corners as rows, each with its protocol, corner runs,
     direct reach and verdict (:func:`with_verdicts`)."""
     protocols = {record["label"]: our_protocol(name, profile, device, len(runs)) for name, runs in records.items()
                  for record in runs}
@@ -304,8 +309,9 @@ def success_table(records: dict[str, list[dict]], references: dict[str, list[dic
                                for c in CORNERS}
     best = best_constant(references)
     ours = pd.concat([score_summary(marked_scores({name: runs}, best), protocols=protocols) if runs else
-                      pd.DataFrame([{"experiment": EXPERIMENTS[name].label, "n": 0, "interval": "", "runs at a corner": "",
-                                     "direct reach": "", "protocol": our_protocol(name, profile, device)}],
+                      pd.DataFrame([{"experiment": EXPERIMENTS[name].label, "n": 0, "interval": "",
+                                     "runs at a corner": "", "direct reach": "",
+                                     "protocol": our_protocol(name, profile, device)}],
                                    columns=SUMMARY_COLUMNS)  # a declared row without runs yet says so
                       for name, runs in records.items()], ignore_index=True)
     ours = ours if thesis is None else beside_thesis(ours, thesis)
@@ -319,8 +325,8 @@ def beside_quick(table: pd.DataFrame, names: list[str], device: str = "cpu") -> 
     at the quick profile, in columns ``quick …`` (empty where it has no quick runs)."""
     quick = get_profile("quick")
     at_quick = success_table({name: load_records(name, quick, device) for name in names}, {}, quick, device=device)
-    at_quick = at_quick[["experiment", "n", "mean", "mean steps", "runs at a corner", CONSTANT_COLUMN, "protocol"]].rename(
-        columns=lambda c: c if c == "experiment" else f"quick {c}")
+    at_quick = at_quick[["experiment", "n", "mean", "mean steps", "runs at a corner", CONSTANT_COLUMN, "protocol"]]
+    at_quick = at_quick.rename(columns=lambda c: c if c == "experiment" else f"quick {c}")
     return table.merge(at_quick, on="experiment", how="left")
 
 
@@ -341,6 +347,7 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
                       how="left").fillna({"thesis": ""})
 
 
-__all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES", "SAME_EPISODES_COLUMN", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
-           "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels", "reference_scores",
-           "score_summary", "success_table", "verdict", "with_verdicts"]
+__all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES",
+           "SAME_EPISODES_COLUMN", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
+           "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels",
+           "reference_scores", "score_summary", "success_table", "verdict", "with_verdicts"]

@@ -104,8 +104,10 @@ def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
         "n": grouped.size(),
         "success %": 100 * grouped["success_rate"].mean(), "success SD": 100 * grouped["success_rate"].std(ddof=1),
         "mean steps": grouped["mean_steps"].mean(), "steps SD": grouped["mean_steps"].std(ddof=1),
-        "at a corner early": grouped["early at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
-        "at a corner at the end": grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "at a corner early":
+            grouped["early at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
+        "at a corner at the end":
+            grouped["at corner"].sum().astype(int).astype(str) + "/" + grouped.size().astype(str),
         "agreement early": grouped["early agreement"].mean(), "agreement at the end": grouped["agreement"].mean(),
     }).reset_index()
 
@@ -115,13 +117,14 @@ def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
     the target as a share of the arm's reach, the autoencoder's reconstruction MSE), last losses,
     batches per second and training time."""
     rows = []
-    for name, runs in records.items():
+    for _name, runs in records.items():
         for record in runs:
             errors = record["errors"]
             losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
             rows.append({"model": record["label"], "run": record["run"], "kind": record["config"]["kind"],
                          "batches": record["config"]["batches"], "shoulder error °": errors["shoulder_error_deg"],
-                         "elbow error °": errors["elbow_error_deg"], "target error (reach)": errors["target_error_reach"],
+                         "elbow error °": errors["elbow_error_deg"],
+                         "target error (reach)": errors["target_error_reach"],
                          "reconstruction MSE": errors.get("reconstruction_mse", float("nan")), **losses,
                          "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
     return pd.DataFrame(rows)
@@ -153,7 +156,8 @@ def pixel_pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def corner_of_each_run(records: list[dict], env_id: str = "reacher/PlanarReacher-v0") -> list[tuple[float, float] | None]:
+def corner_of_each_run(records: list[dict],
+                       env_id: str = "reacher/PlanarReacher-v0") -> list[tuple[float, float] | None]:
     """For each run, the corner of the action square whose constant action scored exactly what
     its actor scored on its first test's episodes (:func:`reacher.learning.evaluation.matching_corner`), or
     None: the score-based detector, which works for any actor, pixels included."""
@@ -256,7 +260,8 @@ def wall_time_table(records: dict[str, list[dict]], labels: dict[str, str], side
     if table.empty:
         return table
     baseline = table.loc[table["experiment"] == "DDPG baseline", "wall time per run (s)"]
-    table["speed-up over the baseline"] = baseline.iloc[0] / table["wall time per run (s)"] if len(baseline) else float("nan")
+    table["speed-up over the baseline"] = (baseline.iloc[0] / table["wall time per run (s)"] if len(baseline)
+                                           else float("nan"))
     table["thesis speed-up"] = table["experiment"].map({"asynchronous DDPG": f"> {thesis.ASYNC_SPEEDUP:g}"}).fillna("")
     return table
 
@@ -273,17 +278,19 @@ def vae_convergence(pretraining: pd.DataFrame, vae_records: list[dict], vae: str
     reconstruction, mean_frame = rows["reconstruction MSE"].to_numpy(), rows["mean frame's MSE"].to_numpy()
     pixels = 64 * 64  # the grey planar frame: the VAE's reconstruction term is the summed squared error
     losses = [pd.DataFrame(r["losses"]) for r in vae_records]
-    collapsed_at = [int(l.loc[l["kl"] < 0.01, "batch"].min()) if (l["kl"] < 0.01).any() else None for l in losses]
+    collapsed_at = [int(loss.loc[loss["kl"] < 0.01, "batch"].min()) if (loss["kl"] < 0.01).any() else None
+                    for loss in losses]
     return (
-        f"**Does the VAE converge?** In {(reconstruction < 0.99 * mean_frame).sum()} of {len(rows)} pretrainings its held-out "
-        "reconstruction error is more than 1 % below the mean frame's ("
+        f"**Does the VAE converge?** In {(reconstruction < 0.99 * mean_frame).sum()} of {len(rows)} pretrainings "
+        "its held-out reconstruction error is more than 1 % below the mean frame's ("
         + ", ".join(f"{a:.5f} against {b:.5f}: {100 * a / b:.1f} %" for a, b in zip(reconstruction, mean_frame)) + "); "
         f"code units that carry information (mean KL above 0.01 nats): "
         f"{', '.join(str(int(u)) for u in rows['active code units'])} of {latent}; KL per frame "
-        f"{', '.join(f'{k:.2g}' for k in rows['KL per frame'])} nats. A VAE whose KL term pulls every unit to the prior "
-        "(no active unit) has collapsed: its decoder draws the mean frame whatever the input, and its code tells the "
-        "DDPG nothing. Why, in numbers: the code was worth having — the full autoencoder's code cuts the summed squared "
-        f"error per frame from {pixels * mean_frame.mean():.1f} (the mean frame) to {pixels * full['reconstruction MSE'].mean():.1f} — "
+        f"{', '.join(f'{k:.2g}' for k in rows['KL per frame'])} nats. A VAE whose KL term pulls every unit to the "
+        "prior (no active unit) has collapsed: its decoder draws the mean frame whatever the input, and its code "
+        "tells the DDPG nothing. Why, in numbers: the code was worth having — the full autoencoder's code cuts the "
+        f"summed squared error per frame from {pixels * mean_frame.mean():.1f} (the mean frame) to "
+        f"{pixels * full['reconstruction MSE'].mean():.1f} — "
         f"but the KL term drove every unit to the prior early (its mean over a logging interval first fell below 0.01 "
         f"nats per frame at batch {', '.join(str(b) for b in collapsed_at)} of {batches:,}), before the encoder "
         "carried anything, and a decoder that has learnt "

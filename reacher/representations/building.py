@@ -35,7 +35,8 @@ def build_state_model(kind: str, config: StateModelConfig = StateModelConfig(), 
     if channels not in (1, 3):
         raise ValueError(f"channels={channels!r}; expected 1 (grey) or 3 (colour)")
     if channels != 1 and kind in MODEL_KINDS:
-        raise ValueError(f"the {kind} model of thesis 6.2 reads grey planar frames (channels=1), not channels={channels}")
+        raise ValueError(f"the {kind} model of thesis 6.2 reads grey planar frames (channels=1), "
+                         f"not channels={channels}")
     if (kind == "pixel_forward") != (teacher is not None):
         raise ValueError(f"a teacher autoencoder is for the pixel_forward model only, and that model needs one "
                          f"(kind={kind!r}, teacher={'given' if teacher is not None else 'none'})")

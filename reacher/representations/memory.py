@@ -141,6 +141,23 @@ class RandomActionMemory:
             cls.build(spec, folder, progress=progress)
         return cls(folder)
 
+    @staticmethod
+    def cached(root: Path) -> dict[str, int]:
+        """The memories (and interrupted generations) under ``root``: folder name → bytes on disk."""
+        root = Path(root)
+        folders = sorted(path for path in root.iterdir() if path.is_dir()) if root.is_dir() else []
+        return {folder.name: sum(file.stat().st_size for file in folder.rglob("*") if file.is_file())
+                for folder in folders}
+
+    @staticmethod
+    def delete_cached(root: Path) -> dict[str, int]:
+        """Remove every memory under ``root`` (each is regenerated from its seed when next needed);
+        what was removed, as :meth:`cached` gives it."""
+        removed = RandomActionMemory.cached(root)
+        for name in removed:
+            shutil.rmtree(Path(root) / name)
+        return removed
+
     @classmethod
     def build(cls, spec: MemorySpec, folder: Path, batch_episodes: int = 100, progress: bool = True) -> None:
         """Generate ``spec`` into ``folder``, through a ``.partial-*`` folder of its own that is

@@ -46,7 +46,8 @@ class ConvEncoder(nn.Module):
         super().__init__()
         layers: list[nn.Module] = []
         for filters in config.conv_filters:
-            layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2), nn.ReLU()]
+            layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2),
+                       nn.ReLU()]
             channels = filters
         self.net = nn.Sequential(*layers, nn.Flatten())
         side = image_size

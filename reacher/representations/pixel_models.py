@@ -107,7 +107,8 @@ class PixelInverseModel(nn.Module):
         return self.head(torch.cat([self.encode(frames), self.encode(next_frames)], dim=-1))
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return {"action": torch.mean((self.predict_actions(batch["frames"], batch["next_frames"]) - batch["actions"]) ** 2)}
+        return {"action": torch.mean(
+            (self.predict_actions(batch["frames"], batch["next_frames"]) - batch["actions"]) ** 2)}
 
 
 class PixelForwardModel(nn.Module):

@@ -142,7 +142,8 @@ def predict(model: nn.Module, memory: RandomActionMemory, indices: np.ndarray, c
         out["true_states"].append(true.cpu().numpy())
         if model.kind == "autoencoder":
             frames = batch["frames"].unsqueeze(1).float() / 255.0
-            out["reconstruction_mse"].append(((model.reconstruct(batch["frames"]) - frames) ** 2).mean((1, 2, 3)).cpu().numpy())
+            out["reconstruction_mse"].append(
+                ((model.reconstruct(batch["frames"]) - frames) ** 2).mean((1, 2, 3)).cpu().numpy())
     return {name: np.concatenate(values) for name, values in out.items() if values}
 
 
@@ -181,8 +182,9 @@ def encode_memory(model: nn.Module, memory: RandomActionMemory, indices: np.ndar
     """The model's codes (its RL state) of the frames ``indices`` (sorted)."""
     model = model.to(device).eval()
     indices = np.sort(np.asarray(indices))
-    return np.concatenate([model.encode(torch.from_numpy(np.asarray(memory.frames[indices[i:i + chunk]])).to(device)).cpu().numpy()
-                           for i in range(0, len(indices), chunk)])
+    return np.concatenate(
+        [model.encode(torch.from_numpy(np.asarray(memory.frames[indices[i:i + chunk]])).to(device)).cpu().numpy()
+         for i in range(0, len(indices), chunk)])
 
 
 def linear_probe_errors(model: nn.Module, memory: RandomActionMemory, max_frames: int = 20_000,
@@ -233,22 +235,26 @@ def pixel_heldout_errors(model: nn.Module, memory: RandomActionMemory, max_frame
         if model.kind in ("pixel_autoencoder", "vae"):
             frames = batch["frames"]
             true = as_input(frames)
-            sums["reconstruction_mse"] = sums.get("reconstruction_mse", 0.0) + float(((model.reconstruct(frames) - true) ** 2).mean((1, 2, 3)).sum())
-            mean = model.mean_frame if model.mean_removal else as_input(torch.from_numpy(memory.mean_frame * 255.0)[None]).to(device)
+            sums["reconstruction_mse"] = (sums.get("reconstruction_mse", 0.0)
+                                          + float(((model.reconstruct(frames) - true) ** 2).mean((1, 2, 3)).sum()))
+            mean = (model.mean_frame if model.mean_removal
+                    else as_input(torch.from_numpy(memory.mean_frame * 255.0)[None]).to(device))
             sums["mean_frame_mse"] = sums.get("mean_frame_mse", 0.0) + float(((mean - true) ** 2).mean((1, 2, 3)).sum())
             if model.kind == "vae":
                 units = model.kl_per_unit(frames) * len(frames)
                 kl_units = units if kl_units is None else kl_units + units
         elif model.kind == "pixel_inverse":
             predicted = model.predict_actions(batch["frames"], batch["next_frames"])
-            sums["action_mse"] = sums.get("action_mse", 0.0) + float(((predicted - batch["actions"]) ** 2).mean(1).sum())
+            sums["action_mse"] = (sums.get("action_mse", 0.0)
+                                  + float(((predicted - batch["actions"]) ** 2).mean(1).sum()))
             sums["no_action_mse"] = sums.get("no_action_mse", 0.0) + float((batch["actions"] ** 2).mean(1).sum())
         else:
             target = model.teacher.encode(batch["next_frames"])
             predicted = model.predict_next_codes(batch["frames"], batch["actions"])
             sums["next_code_mse"] = sums.get("next_code_mse", 0.0) + float(((predicted - target) ** 2).mean(1).sum())
             same = model.teacher.encode(batch["frames"])
-            sums["unchanged_code_mse"] = sums.get("unchanged_code_mse", 0.0) + float(((same - target) ** 2).mean(1).sum())
+            sums["unchanged_code_mse"] = (sums.get("unchanged_code_mse", 0.0)
+                                          + float(((same - target) ** 2).mean(1).sum()))
     errors = {"heldout_frames": len(indices), **{name: total / len(indices) for name, total in sums.items()}}
     if kl_units is not None:
         per_unit = (kl_units / len(indices)).cpu().numpy()

@@ -194,7 +194,8 @@ def step_all(envs: Sequence[Any], actions: Sequence[Any]) -> list[tuple]:
     for env, action, is_async in zip(envs, actions, asynchronous):
         if is_async:
             env.step_async(action)
-    return [env.step_wait() if is_async else env.step(action) for env, action, is_async in zip(envs, actions, asynchronous)]
+    return [env.step_wait() if is_async else env.step(action)
+            for env, action, is_async in zip(envs, actions, asynchronous)]
 
 
 def _hold_still(connection: multiprocessing.connection.Connection) -> None:
@@ -228,7 +229,8 @@ def child_memory(start_method: str, parent_bytes: int, parent_writes: bool = Fal
         ballast.add_(1.0)
     try:
         info = psutil.Process(pid).memory_full_info()
-        return {"start method": start_method, "parent writes": parent_writes, "parent holds (MiB)": parent_bytes / 2**20,
+        return {"start method": start_method, "parent writes": parent_writes,
+                "parent holds (MiB)": parent_bytes / 2**20,
                 "child RSS (MiB)": info.rss / 2**20, "child USS (MiB)": info.uss / 2**20, "start (s)": started}
     finally:
         parent_end.send(None)

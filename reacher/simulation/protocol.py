@@ -11,9 +11,9 @@ A frame is::
 
 The header may carry ``"arrays": [{"name": ..., "dtype": ..., "shape": [...]}, ...]``; each
 array's bytes follow in that order, C order, little-endian, with dtype one of
-:data:`ARRAY_DTYPES`. Nothing is ever unpickled: a frame is JSON and plain numbers, checked
-before use (:class:`ProtocolError` says what is wrong). Frames larger than the receiver's limit
-are refused before they are read.
+:data:`ARRAY_DTYPES` and at most :data:`MAX_DIMENSIONS` dimensions. Nothing is ever unpickled:
+a frame is JSON and plain numbers, checked before use (:class:`ProtocolError` says what is
+wrong). Frames larger than the receiver's limit are refused before they are read.
 """
 
 from __future__ import annotations
@@ -32,6 +32,8 @@ HEADER_LENGTH = struct.Struct(">I")
 ARRAY_DTYPES = ("uint8", "int64", "float32", "float64", "bool")
 MAX_FRAME_BYTES = 1 << 20
 """Default limit on one frame (a request is an action; a reply a 64×64×3 image at most)."""
+MAX_DIMENSIONS = 32
+"""Dimensions of one array at most (numpy's own limit is 64, or 32 before numpy 2)."""
 
 
 class ProtocolError(ValueError):
@@ -47,7 +49,7 @@ def encode(header: dict[str, Any], arrays: dict[str, np.ndarray] | None = None) 
     arrays = arrays or {}
     described, chunks = [], []
     for name, array in arrays.items():
-        array = np.ascontiguousarray(array)
+        array = np.asarray(array, order="C")  # C order; np.ascontiguousarray made a 0-d array 1-d
         dtype = array.dtype.name
         if dtype not in ARRAY_DTYPES:
             raise ProtocolError(f"array {name!r} has dtype {dtype}; the protocol carries {ARRAY_DTYPES}")
@@ -74,6 +76,9 @@ def decode_prefix(prefix: bytes, max_bytes: int = MAX_FRAME_BYTES) -> int:
 
 def decode_body(body: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """The header and the arrays of a frame's body."""
+    if len(body) < HEADER_LENGTH.size:
+        raise ProtocolError(f"body of {len(body)} bytes is too short to hold the {HEADER_LENGTH.size}-byte "
+                            "header length")
     (head_length,) = HEADER_LENGTH.unpack_from(body)
     end = HEADER_LENGTH.size + head_length
     if end > len(body):
@@ -82,6 +87,9 @@ def decode_body(body: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         header = json.loads(body[HEADER_LENGTH.size:end].decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ProtocolError(f"header is not UTF-8 JSON: {error}") from None
+    except (ValueError, RecursionError) as error:  # an integer of over 4300 digits; nesting past the recursion limit
+        raise ProtocolError(f"header of {head_length} bytes is JSON that cannot be read ({error}); "
+                            f"expected an object of request fields") from None
     if not isinstance(header, dict):
         raise ProtocolError(f"header is a JSON {type(header).__name__}, expected an object")
     arrays: dict[str, np.ndarray] = {}
@@ -94,10 +102,17 @@ def decode_body(body: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
                 and isinstance(item.get("shape"), list)
                 and all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 1 << 24 for n in item["shape"])):
             raise ProtocolError(f"bad array description {item!r}; expected name, dtype in {ARRAY_DTYPES} and a shape")
+        if len(item["shape"]) > MAX_DIMENSIONS:
+            raise ProtocolError(f"array {item['name']!r} has {len(item['shape'])} dimensions; the protocol carries at "
+                                f"most {MAX_DIMENSIONS}")
         dtype = np.dtype(item["dtype"]).newbyteorder("<")
         size = math.prod(item["shape"]) * dtype.itemsize  # Python ints: a declared shape cannot overflow
         if offset + size > len(body):
             raise ProtocolError(f"array {item['name']!r} needs {size} bytes, the frame has {len(body) - offset} left")
+        extent = math.prod(max(n, 1) for n in item["shape"]) * dtype.itemsize  # numpy's limit, empty arrays too
+        if extent > np.iinfo(np.intp).max:
+            raise ProtocolError(f"array {item['name']!r} of shape {item['shape']} spans {extent} bytes without its "
+                                f"zeros; numpy holds at most {np.iinfo(np.intp).max}")
         arrays[item["name"]] = np.frombuffer(body, dtype=dtype, count=size // dtype.itemsize, offset=offset) \
             .reshape(item["shape"]).astype(dtype.newbyteorder("="))
         offset += size
@@ -118,7 +133,8 @@ def receive_exactly(sock: socket.socket, count: int) -> bytes:
     return b"".join(chunks)
 
 
-def receive_frame(sock: socket.socket, max_bytes: int = MAX_FRAME_BYTES) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+def receive_frame(sock: socket.socket,
+                  max_bytes: int = MAX_FRAME_BYTES) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """One frame from a blocking socket."""
     length = decode_prefix(receive_exactly(sock, PREFIX.size), max_bytes)
     return decode_body(receive_exactly(sock, length))
@@ -132,7 +148,8 @@ def space_to_json(space: Any) -> dict[str, Any]:
         low, high = space.low, space.high
         same = np.all(low == low.flat[0]) and np.all(high == high.flat[0])
         return {"type": "Box", "shape": list(space.shape), "dtype": space.dtype.name,
-                "low": float(low.flat[0]) if same else low.tolist(), "high": float(high.flat[0]) if same else high.tolist()}
+                "low": float(low.flat[0]) if same else low.tolist(),
+                "high": float(high.flat[0]) if same else high.tolist()}
     if isinstance(space, spaces.Dict):
         return {"type": "Dict", "spaces": {key: space_to_json(value) for key, value in space.spaces.items()}}
     raise ProtocolError(f"the protocol carries Box and Dict spaces, not {type(space).__name__}")

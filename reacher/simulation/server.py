@@ -228,7 +228,7 @@ class SimulationServer:
         if op not in ("reset", "step", "render", "close"):
             raise ClientError("UnknownOperation", f"op={op!r}; expected one of make, reset, step, render, close")
         env_id = header.get("env")
-        if env_id not in envs:
+        if type(env_id) is not int or env_id not in envs:  # a JSON list or object is not even hashable
             raise ClientError("UnknownEnvironment", f"env={env_id!r} is not an environment of this connection "
                                                     f"(yours: {sorted(envs)})")
         env = envs[env_id]
@@ -305,7 +305,8 @@ class ServerProcess:
         import subprocess
         import sys
 
-        self.process = subprocess.Popen([sys.executable, "-m", "reacher.server", "--host", host, "--port", "0", *extra_args],
+        self.process = subprocess.Popen([sys.executable, "-m", "reacher.server", "--host", host, "--port", "0",
+                                         *extra_args],
                                         stdout=subprocess.PIPE, text=True)
         line = self.process.stdout.readline()  # "simulation server listening on HOST:PORT"
         if "listening on" not in line:

@@ -14,4 +14,5 @@ ALGORITHMS = {"ddpg": DDPG, "distributed_ddpg": DistributedDDPG, "async_ddpg": A
 THESIS_ALGORITHMS = tuple(name for name, algorithm in ALGORITHMS.items() if algorithm.in_thesis)
 PARALLEL_ALGORITHMS = tuple(name for name, algorithm in ALGORITHMS.items() if algorithm.parallel)
 
-__all__ = ["ALGORITHMS", "PARALLEL_ALGORITHMS", "THESIS_ALGORITHMS", "AsyncDDPG", "DDPG", "DistributedDDPG", "DrQDDPG", "SharedEncoderDDPG", "VectorisedDDPG"]
+__all__ = ["ALGORITHMS", "PARALLEL_ALGORITHMS", "THESIS_ALGORITHMS", "AsyncDDPG", "DDPG", "DistributedDDPG", "DrQDDPG",
+           "SharedEncoderDDPG", "VectorisedDDPG"]

@@ -94,10 +94,11 @@ def async_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
             state, episode_return = next_state, episode_return + float(reward)
             end = terminal or truncated or step >= total_steps
             if t % hp.update_every == 0 or end:
-                with torch.no_grad():                                          # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
+                with torch.no_grad():                                      # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
                     s_next = torch.as_tensor(next_state, dtype=torch.float32)
                     bootstrap = 0.0 if terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
-                states, actions, rewards = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
+                states, actions, rewards = (torch.as_tensor(np.array(column), dtype=torch.float32)
+                                            for column in zip(*buffer))
                 returns = n_step_returns(rewards, bootstrap, hp.gamma)         # R ← r_i + γR, i = t−1, …, t−5
                 hogwild_update(actor, critic, shared, states, actions, returns, hp, worker.actor_learns())
                 worker.count_update()
@@ -134,7 +135,7 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
 
     while not workers.done():                                                  # while T < T_max do
         if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
-            workers.step(act)                                                  # a_t = μ(s_t; θ'_μ) + ε𝒩; r_{t+1}, s_{t+1}
+            workers.step(act)                                                # a_t = μ(s_t; θ'_μ) + ε𝒩; r_{t+1}, s_{t+1}
         for worker in workers.turns():                                         # each worker, in rank order
             actor, critic = worker.copies                                      # θ'_μ, θ'_Q
             worker.buffer.append((worker.state, worker.stored, worker.reward))  # store (s_t, a_t, r_{t+1})
@@ -145,9 +146,10 @@ def async_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, hp: Hy
                 if worker.memory is not None:  # (beyond the thesis: the returns kept, 5 × 32 replayed instead)
                     states, actions, returns = replay_returns(worker, workers, shared, rewards, hp)
                 else:
-                    with torch.no_grad():                                      # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
+                    with torch.no_grad():                                  # R = 0 or Q(s_{t+1}, μ(s_{t+1}; θ_μ⁻); θ_Q⁻)
                         s_next = workers.observations(worker.next_state)
-                        bootstrap = 0.0 if worker.terminal else float(shared.critic_target(s_next, shared.actor_target(s_next)))
+                        bootstrap = (0.0 if worker.terminal
+                                     else float(shared.critic_target(s_next, shared.actor_target(s_next))))
                     returns = n_step_returns(rewards, bootstrap, hp.gamma)     # R ← r_i + γR, i = t−1, …, t−5
                 hogwild_update(actor, critic, shared, states, actions, returns, hp, workers.actor_learns())
                 workers.count_update()

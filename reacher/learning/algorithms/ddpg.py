@@ -78,7 +78,8 @@ class DDPG:
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
-        self.memory = FrameReplayBuffer(hp.replay_size, observation_space.shape, action_dim, self.device, self.generator) \
+        self.memory = FrameReplayBuffer(hp.replay_size, observation_space.shape, action_dim, self.device,
+                                        self.generator) \
             if is_frame_space(observation_space) else \
             ReplayBuffer(hp.replay_size, observation_space.shape[0], action_dim, self.device, self.generator)
         self.noise = OrnsteinUhlenbeckNoise(action_dim, hp.ou_theta, hp.ou_sigma, hp.ou_dt,
@@ -116,7 +117,8 @@ class DDPG:
         Returns the two losses as tensors: reading them as numbers would make a CUDA step wait."""
         hp = self.hp
         with torch.no_grad():  # y_i = r_i + γ Q'(s_{i+1}, μ'(s_{i+1}))
-            targets = rewards + hp.gamma * (1.0 - terminals) * self.critic_target(next_states, self.actor_target(next_states))
+            targets = rewards + hp.gamma * (1.0 - terminals) * self.critic_target(
+                next_states, self.actor_target(next_states))
         # critic: minimise (1/N) Σ (y_i − Q(s_i, a_i))², plus L2 on the weights into the output neuron
         critic_loss = torch.mean((targets - self.critic(states, actions)) ** 2) \
             + hp.critic_l2 * self.critic.output.weight.pow(2).sum()
@@ -167,7 +169,8 @@ class DDPG:
                     self.records.append(Episode(len(self.records), bool(terminated), episode_return, length, self.step,
                                                 self.wall_time, 0))
                     bar.set_postfix(success=f"{np.mean([r[1] for r in self.records[-25:]]):.2f}")
-                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every or self.step >= total_steps):
+                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every
+                                               or self.step >= total_steps):
                     save_checkpoint(checkpoint, self.state_dict())
                     last_save = time.monotonic()
         finally:

@@ -52,7 +52,8 @@ def probe_frames(states: torch.Tensor, background_noise: bool = False) -> torch.
     from reacher.envs.planar_rendering import FastRenderer  # only where frames are diagnosed
 
     angles, target = states[:, :2].double().numpy() * np.pi, states[:, 2:].double().numpy()
-    return torch.from_numpy(np.ascontiguousarray(FastRenderer(background_noise=background_noise).render(angles, target)))[..., None]
+    return torch.from_numpy(np.ascontiguousarray(
+        FastRenderer(background_noise=background_noise).render(angles, target)))[..., None]
 
 
 @torch.no_grad()

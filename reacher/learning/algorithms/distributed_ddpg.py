@@ -61,7 +61,8 @@ def distributed_ddpg_worker(rank: int, setup: WorkerSetup) -> None:
                 bootstrap = 0.0 if terminal else float(critic_target(s_next, actor_target(s_next)))
             buffer.append((state, stored, reward + hp.gamma * bootstrap))      # store (s_t, a_t, R_t)
             if t % hp.update_every == 0 or terminal:
-                states, actions, returns = (torch.as_tensor(np.array(column), dtype=torch.float32) for column in zip(*buffer))
+                states, actions, returns = (torch.as_tensor(np.array(column), dtype=torch.float32)
+                                            for column in zip(*buffer))
                 with lock:
                     locked_update(shared, states, actions, returns, hp, worker.actor_learns())  # critic, actor, targets
                 worker.count_update()
@@ -85,7 +86,7 @@ def distributed_ddpg_lockstep(shared: SharedNetworks, workers: LockstepWorkers, 
     actor, actor_target, critic_target = shared.actor, shared.actor_target, shared.critic_target
     while not workers.done():                                                  # while T < T_max do
         if workers.round is None:  # (else a round cut by the budget or a checkpoint goes on)
-            round_ = workers.step(actor)                                       # a_t = μ(s_t; θ_μ) + ε𝒩; r_{t+1}, s_{t+1}
+            round_ = workers.step(actor)                                      # a_t = μ(s_t; θ_μ) + ε𝒩; r_{t+1}, s_{t+1}
             if not hp.worker_replay:  # (with replay R_t is computed when drawn)
                 with torch.no_grad():                                          # R_t, every worker at once
                     s_next = workers.observations(round_.final_states)

@@ -86,7 +86,8 @@ class SharedEncoderDDPG:
         self.encoder = conv_front(space.shape, hp).to(self.device)
         # "separate": the thesis' design, the actor's own front trained through ∂Q/∂a
         self.actor_encoder = None if hp.encoder == "shared" else conv_front(space.shape, hp).to(self.device)
-        self.critic = CriticHead(self.encoder.features, action_dim, hp, twins=2 if hp.twin_critics else 1).to(self.device)
+        self.critic = CriticHead(self.encoder.features, action_dim, hp,
+                                 twins=2 if hp.twin_critics else 1).to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor = ActorHead(self.encoder.features, action_dim, hp).to(self.device)
         self.critic_optimizer = torch.optim.Adam([*self.encoder.parameters(), *self.critic.parameters()],
@@ -155,7 +156,8 @@ class SharedEncoderDDPG:
         self.critic_optimizer.step()
         # actor: minimise −min_j Q_j(s, μ(s)) on the features it reads; the critics stay as they are
         self.critic.requires_grad_(False)
-        actor_loss = -self.critic(features.detach(), self.actor(self.actor_features(frames, features))).min(dim=0).values.mean()
+        actor_loss = -self.critic(features.detach(),
+                                  self.actor(self.actor_features(frames, features))).min(dim=0).values.mean()
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()
@@ -194,7 +196,8 @@ class SharedEncoderDDPG:
                     self.records.append(Episode(len(self.records), bool(terminated), episode_return, length, self.step,
                                                 self.wall_time, 0))
                     bar.set_postfix(success=f"{np.mean([r[1] for r in self.records[-25:]]):.2f}")
-                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every or self.step >= total_steps):
+                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every
+                                               or self.step >= total_steps):
                     save_checkpoint(checkpoint, self.state_dict())
                     last_save = time.monotonic()
         finally:

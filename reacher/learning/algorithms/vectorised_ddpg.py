@@ -14,7 +14,8 @@ and one learner makes ``updates_per_step`` large-batch updates per vector step. 
 Arm i explores with its own fixed σ_i, spread evenly over ``exploration_scales`` (FastTD3). From
 frames, one encoder is shared by actor and critic and trained by the critic's loss, the actor on
 its features detached (the pixel learner's design); with ``conv_output="keypoints"`` it ends in a
-spatial soft-argmax, so its features are positions in the image.
+spatial soft-argmax, so its features are positions in the image, and with ``reconstruction_weight``
+the critic's loss gains a spatial autoencoder's (a linear decoder redraws the frame from them).
 
 Seeded runs on the CPU are reproducible, across interruptions too: checkpoints are written
 between vector steps and hold the arms and their generators.
@@ -36,7 +37,8 @@ from reacher.learning.algorithms.drq_ddpg import random_shift
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.networks import (
-    ActorHead, AngleFeatures, CriticHead, EncodedActor, EncodedCritic, conv_front, is_frame_space, soft_update,
+    ActorHead, AngleFeatures, CriticHead, EncodedActor, EncodedCritic, FrameDecoder, conv_front, is_frame_space,
+    soft_update,
 )
 from reacher.learning.replay import VectorReplayBuffer
 from reacher.profiles import VECTOR_LEARNER, Hyperparameters
@@ -88,11 +90,17 @@ class VectorisedDDPG:
         else:
             self.encoder = AngleFeatures() if hp.angle_input == "cos_sin" else nn.Identity()
         features = getattr(self.encoder, "features", space.shape[0])
+        if hp.reconstruction_weight and not frames:
+            raise ValueError(f"reconstruction_weight={hp.reconstruction_weight} redraws frames; {env_id} gives states")
+        # nn.Identity without reconstruction: no parameters, and the same checkpoint layout
+        self.decoder: nn.Module = (FrameDecoder(features, space.shape).to(self.device) if hp.reconstruction_weight
+                                   else nn.Identity())
         self.critic = CriticHead(features, action_dim, hp, twins=2 if hp.twin_critics else 1).to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
         self.actor = ActorHead(features, action_dim, hp).to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
-        self.critic_optimizer = torch.optim.Adam([*self.encoder.parameters(), *self.critic.parameters()],
+        self.critic_optimizer = torch.optim.Adam([*self.encoder.parameters(), *self.critic.parameters(),
+                                                  *self.decoder.parameters()],
                                                  lr=hp.critic_learning_rate)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
@@ -133,6 +141,8 @@ class VectorisedDDPG:
             next_actions = (next_actions + noise.clamp(-TARGET_NOISE_CLIP, TARGET_NOISE_CLIP)).clamp(-1.0, 1.0)
             targets = returns + continuations * self.critic_target(bootstrap_features, next_actions).min(dim=0).values
         critic_loss = ((self.critic(features, actions) - targets) ** 2).mean(dim=1).sum()
+        if hp.reconstruction_weight:  # Finn et al. 2016: the keypoints must redraw the (shifted) frame
+            critic_loss = critic_loss + hp.reconstruction_weight * self.decoder.loss(features, observations)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
@@ -178,7 +188,8 @@ class VectorisedDDPG:
                 bar.update(self.num_envs)
                 if ended.any() and self.records:
                     bar.set_postfix(success=f"{np.mean([r[1] for r in self.records[-100:]]):.2f}")
-                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every or self.step >= total_steps):
+                if checkpoint is not None and (time.monotonic() - last_save > checkpoint_every
+                                               or self.step >= total_steps):
                     save_checkpoint(checkpoint, self.state_dict())
                     last_save = time.monotonic()
         finally:
@@ -199,7 +210,8 @@ class VectorisedDDPG:
     def critic_cpu(self) -> EncodedCritic:
         return EncodedCritic(copy.deepcopy(self.encoder), copy.deepcopy(self.critic)).cpu().eval()
 
-    MODULES = ("encoder", "critic", "critic_target", "actor", "actor_target", "critic_optimizer", "actor_optimizer")
+    MODULES = ("encoder", "decoder", "critic", "critic_target", "actor", "actor_target", "critic_optimizer",
+               "actor_optimizer")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything a resumed run needs to go on exactly as if it had not stopped."""
@@ -219,6 +231,7 @@ class VectorisedDDPG:
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["rng"]
         self.env.unwrapped.load_state_dict(state["arms"])
-        self.observations, self.returns, self.lengths = state["observations"], state["episode_returns"], state["episode_lengths"]
+        self.observations, self.returns, self.lengths = (state["observations"], state["episode_returns"],
+                                                         state["episode_lengths"])
         self.step, self.updates, self.records, self.wall_time = (state["step"], state["updates"], state["records"],
                                                                   state["wall_time"])

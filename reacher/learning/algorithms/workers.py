@@ -206,7 +206,8 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
         if saved["hyperparameters"] != hp:
             raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
         networks.load_state_dict(saved["networks"])
-        records, start_step, start_updates, wall_time = saved["records"], saved["step"], saved["updates"], saved["wall_time"]
+        records, start_step, start_updates, wall_time = (saved["records"], saved["step"], saved["updates"],
+                                                         saved["wall_time"])
     context = worker_context()
     counter, updates = context.Value("q", start_step), context.Value("q", start_updates)
     episodes = context.Queue()
