@@ -493,3 +493,17 @@ def test_reproduce_prints_no_warning(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     printed = done.stdout + done.stderr
     assert "executed copy" in printed and "warning" not in printed.lower(), printed[-2000:]
+
+
+def test_an_executed_notebook_is_the_same_bytes_when_executed_again(tmp_path, monkeypatch):
+    """Executed twice on the same records, a notebook's copy is byte for byte the same: no kernel or
+    papermill timestamp, duration, random cell id, widget id or checkout path in it (the committed
+    report stays unchanged by a plain ``reproduce``), while its outputs are kept."""
+    monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
+    first = run_notebook("07", tmp_path / "first" / "07.ipynb", profile="smoke").read_bytes()
+    second = run_notebook("07", tmp_path / "second" / "07.ipynb", profile="smoke").read_bytes()
+    assert first == second
+    executed = json.loads(first)
+    assert not re.search(rb"20\d\d-\d\d-\d\dT\d\d:", first) and b"widget-view" not in first
+    assert executed["metadata"]["papermill"]["input_path"] == "notebooks/07_raw_scores.ipynb"
+    assert sum(len(cell.get("outputs", [])) for cell in executed["cells"]) > 5

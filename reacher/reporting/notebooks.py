@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import re
 import sys
 import uuid
 from collections.abc import Mapping
@@ -152,7 +153,54 @@ def run_notebook(notebook: str | Path, output: str | Path | None = None, profile
     papermill.execute_notebook(str(path), str(output), parameters={"profile": profile, **parameters},
                                kernel_name="python3", cwd=str(paths.NOTEBOOKS), progress_bar=False,
                                kernel_manager_class="reacher.reporting.notebooks.LocalKernelManager")
+    executed = json.loads(output.read_text())
+    paths.write_atomic(output, json.dumps(without_run_details(executed), indent=1, ensure_ascii=False) + "\n")
     return output
+
+
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+RUN_DETAILS = ("start_time", "end_time", "duration")
+STYLER_ID = re.compile(r"T_([0-9a-f]{5})(?=[_\"])")
+ADDRESS = re.compile(r" at 0x[0-9a-f]+>")
+"""An object's repr names its memory address (``<…Styler at 0x7f…>``), another on each run."""
+
+
+def without_run_details(notebook: dict) -> dict:
+    """An executed notebook without what changes from one execution to the next by itself, so that
+    re-executing it on unchanged records rewrites the same bytes: the kernel's and papermill's
+    timestamps and durations, the random id of papermill's injected cell, the absolute paths of
+    this checkout, and the widget state of progress bars (random model ids; each bar keeps its
+    text), the random ids of pandas Styler tables (numbered in order instead) and the memory
+    addresses in object reprs. Outputs,
+    parameters and papermill's status stay."""
+    tables = 0
+    for cell in notebook["cells"]:
+        metadata = cell.get("metadata", {})
+        metadata.pop("execution", None)
+        for name in RUN_DETAILS:
+            metadata.get("papermill", {}).pop(name, None)
+        if "injected-parameters" in metadata.get("tags", []):
+            cell["id"] = "injected-parameters"
+        for output in cell.get("outputs", []):
+            data = output.get("data", {})
+            data.pop(WIDGET_VIEW, None)
+            if "text/html" in data:  # a pandas Styler's table ids carry a random uuid
+                html = "".join(data["text/html"])
+                for uuid_ in dict.fromkeys(STYLER_ID.findall(html)):
+                    html = re.sub(f"T_{uuid_}(?=[_\"])", f"T_table{tables}", html)
+                    tables += 1
+                data["text/html"] = html.splitlines(keepends=True)
+            if "text/plain" in data:
+                data["text/plain"] = [ADDRESS.sub(">", line) for line in data["text/plain"]]
+    notebook["metadata"].pop("widgets", None)
+    run = notebook["metadata"].get("papermill", {})
+    for name in RUN_DETAILS:
+        run.pop(name, None)
+    for name in ("input_path", "output_path"):
+        if run.get(name):
+            where = Path(run[name])
+            run[name] = str(where.relative_to(paths.ROOT)) if where.is_relative_to(paths.ROOT) else where.name
+    return notebook
 
 
 def _find(notebook: str | Path) -> Path:

@@ -1,0 +1,103 @@
+"""How precisely a pixel encoder's features say where the gripper and the target are: the error of a
+linear probe (least squares on 1 500 random frames, RMSE in arm units on 500 others; the success
+radius is 0.1, the reach 0.9).
+
+Two uses, one table each:
+
+- the ceiling of an architecture: the encoder and a linear head trained *supervised* on the true
+  positions for ``--steps`` Adam steps of 128 frames (what no reinforcement learner gets, an upper
+  bound on what its critic can teach), for each conv stack and starting keypoint temperature
+  below, with the keypoints' spread across frames before training;
+- a trained run: ``--checkpoint`` files of ``VectorisedDDPG`` (``/tmp/…pt`` or a run's
+  ``results/<profile>/<experiment>/checkpoints/…pt``): the probe on its critic-trained encoder.
+
+    .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from reacher.envs.kinematics import forward_kinematics, sample_starts
+from reacher.envs.planar_rendering import FastRenderer
+from reacher.learning.checkpoints import load_checkpoint
+from reacher.learning.networks import KeypointFront, conv_front
+
+ARCHITECTURES = {
+    "16 4×4 /4, 16 3×3 /1 (VECTOR_PIXEL_LEARNER)": ((16, 4, 4), (16, 3, 1)),
+    "16 4×4 /2, 16 3×3 /2": ((16, 4, 2), (16, 3, 2)),
+    "32 4×4 /2, 32 3×3 /2": ((32, 4, 2), (32, 3, 2)),
+}
+TEMPERATURES = (1.0, 0.05)
+
+
+def frames_and_positions(count: int, seed: int) -> tuple[torch.Tensor, np.ndarray]:
+    """``count`` random frames (N, 64, 64, 1) and their (gripper x, y, target x, y)."""
+    angles, target = sample_starts([np.random.default_rng([seed, i]) for i in range(count)])
+    _, gripper = forward_kinematics(angles)
+    return torch.as_tensor(FastRenderer(64).render(angles, target)[..., None]), np.concatenate([gripper, target], 1)
+
+
+def probe_error(features: np.ndarray, positions: np.ndarray, fit: int = 1500) -> tuple[float, float]:
+    """RMSE (gripper, target) of a least-squares linear map of ``features``, fit on the first ``fit`` rows."""
+    design = np.concatenate([features, np.ones((len(features), 1))], 1)
+    weights = np.linalg.lstsq(design[:fit], positions[:fit], rcond=None)[0]
+    errors = (design[fit:] @ weights - positions[fit:]).reshape(-1, 2, 2)
+    gripper, target = np.sqrt((errors ** 2).sum(-1).mean(0))
+    return float(gripper), float(target)
+
+
+@torch.no_grad()
+def encode(encoder: torch.nn.Module, frames: torch.Tensor) -> np.ndarray:
+    return torch.cat([encoder(frames[i:i + 500]) for i in range(0, len(frames), 500)]).double().numpy()
+
+
+def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tuple) -> dict:
+    torch.manual_seed(0)
+    encoder = KeypointFront((64, 64, 1), layers, centred=True, temperature=temperature)
+    spread = float(encode(encoder, test[0]).std(0).mean())
+    head = torch.nn.Linear(encoder.features, 4)
+    optimiser = torch.optim.Adam([*encoder.parameters(), *head.parameters()], lr=1e-3)
+    started = time.process_time()
+    for step in range(steps):
+        frames, positions = frames_and_positions(128, 1000 + step)
+        loss = ((head(encoder(frames)) - torch.as_tensor(positions, dtype=torch.float32)) ** 2).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    gripper, target = probe_error(encode(encoder, test[0]), test[1])
+    return {"spread at the start": spread, "gripper RMSE": gripper, "target RMSE": target,
+            "temperature at the end": float(encoder.log_temperature.exp()), "CPU s": time.process_time() - started}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--checkpoint", nargs="*", default=[], type=Path)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    test = frames_and_positions(2000, 99)
+    for path in args.checkpoint:
+        saved = load_checkpoint(path)
+        hp = saved["hyperparameters"]
+        encoder = conv_front((64, 64, 1), hp)
+        encoder.load_state_dict(saved["encoder"])
+        gripper, target = probe_error(encode(encoder.eval(), test[0]), test[1])
+        print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}", flush=True)
+    if args.checkpoint:
+        return
+    print(f"supervised ceiling after {args.steps} steps of 128 frames (one thread)")
+    for name, layers in ARCHITECTURES.items():
+        for temperature in TEMPERATURES:
+            row = supervised_ceiling(layers, temperature, args.steps, test)
+            print(f"{name}, temperature {temperature:g}: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()),
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
