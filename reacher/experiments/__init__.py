@@ -1,10 +1,11 @@
 """The thesis' experiments, each declared once, and the runner that computes their missing runs.
 
 An :class:`Experiment` says what one row of a thesis table trains and tests, on which
-environment; its protocol (runs, steps, tests) comes from the profile. One *run* is one seed of
-one configuration; its raw record is a JSON file under ``results/<profile>/<experiment>/``, named
-after the seed and a hash of the configuration, so that a changed protocol never reuses a stale
-run. ::
+environment; its protocol (runs, steps, tests) comes from the profile and its :class:`Method`
+(one object per kind of method, in :data:`METHODS`, which also computes its runs). One *run* is
+one seed of one configuration; its raw record is a JSON file under
+``results/<profile>/<experiment>/``, named after the seed and a hash of the configuration, so that
+a changed protocol never reuses a stale run. ::
 
     run_experiments(["physical_ddpg", "physical_async_ddpg"], "quick")   # only what is missing
     records = load_records("physical_ddpg", "quick")
@@ -27,12 +28,13 @@ from reacher.experiments.catalogue import (
 )
 from reacher.experiments.cost import SECTION_NOTEBOOKS, protocol_cost
 from reacher.experiments.execution import execute_run, provenance
+from reacher.experiments.methods import METHODS, Method, evaluation_seed
 from reacher.experiments.records import learning_records, load_records, scores_table, trained_state_model
-from reacher.experiments.runs import RunSpec, evaluation_seed, experiment, run_specs
+from reacher.experiments.runs import RunSpec, experiment, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 
 __all__ = ["ABLATION_BASE", "ABLATION_BASELINE_CELLS", "ABLATION_CELLS", "BACKENDS", "DART", "ENCODED", "ENDTOEND",
-           "EXPERIMENTS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR", "SECTION_NOTEBOOKS",
-           "STATE_MODELS", "Experiment", "ExperimentError", "RunSpec", "evaluation_seed", "execute_run", "experiment",
-           "learning_records", "load_records", "protocol_cost", "provenance", "run_experiments", "run_specs",
-           "scores_table", "trained_state_model"]
+           "EXPERIMENTS", "METHODS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR",
+           "SECTION_NOTEBOOKS", "STATE_MODELS", "Experiment", "ExperimentError", "Method", "RunSpec", "evaluation_seed",
+           "execute_run", "experiment", "learning_records", "load_records", "protocol_cost", "provenance",
+           "run_experiments", "run_specs", "scores_table", "trained_state_model"]

@@ -3,44 +3,18 @@ environment, and the protocol a profile gives it."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from reacher.learning.algorithms import ALGORITHMS, THESIS_ALGORITHMS
-from reacher.learning.algorithms.diagnostics import PROBE_STATES
-from reacher.learning.sb3_baseline import SB3_ALGORITHMS, SB3_SETTINGS
-from reacher.profiles import (
-    PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile, StateModelConfig, get_hyperparameters,
-    key_hyperparameters,
-)
+from reacher.experiments.methods import DART, ENCODED, PIXELS, PLANAR, method_of
+from reacher.learning.algorithms import THESIS_ALGORITHMS
+from reacher.profiles import PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile
 
 
-PLANAR, DART, MUJOCO = "reacher/PlanarReacher-v0", "reacher/DartReacher-v0", "Reacher-v5"
-ENCODED = "reacher/EncodedPlanarReacher-v0"
-LEARNERS = tuple(ALGORITHMS)
-"""The thesis' three DDPG variants, and beyond it the baseline with random-shift augmentation (6.3)."""
-SB3_LEARNERS = tuple(SB3_ALGORITHMS)
-"""Beyond the thesis: Stable-Baselines3's TD3 and SAC, trained by SB3 and tested as ours are."""
-
+MUJOCO = "Reacher-v5"
 
 BEYOND = "6.1, beyond the thesis"
 """The section of the extension rows: ideas and algorithms that came after the thesis, on its task."""
-
-BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
-           "physical": ("physical_runs", "physical_steps", "training_workers"),
-           "ablation": ("ablation_runs", "ablation_steps", "ablation_workers"),
-           "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
-           "sb3": ("physical_runs", "sb3_steps", "training_workers"),
-           "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
-           "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers"),
-           "pixel_learner": ("pixel_learner_runs", "pixel_learner_steps", "training_workers"),
-           "pixel_ablation": ("pixel_ablation_runs", "pixel_ablation_steps", "training_workers"),
-           "vector_learner": ("vector_learner_runs", "vector_learner_steps", "training_workers"),
-           "pixel_vector": ("vector_learner_runs", "pixel_vector_steps", "training_workers")}
-"""The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for."""
-PIXEL_BUDGETS = ("pixel_learner", "pixel_ablation")
-"""The budgets of the pixel learner beyond the thesis, whose runs keep a learning curve."""
 
 
 @dataclass(frozen=True)
@@ -52,16 +26,17 @@ class Experiment:
     label: str
     """Its row in the table (the thesis' wording where it has a row)."""
     method: str
-    """``"ddpg"``, ``"distributed_ddpg"``, ``"async_ddpg"``, ``"inverse_model"``, ``"pretrain"`` (a
-    state model of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side),
-    ``"sb3_td3"`` or ``"sb3_sac"`` (Stable-Baselines3's, beyond the thesis), or a
-    reference policy: ``"random"``, ``"constant"``, ``"jacobian"``."""
+    """A key of :data:`reacher.experiments.methods.METHODS`: a DDPG variant (``"ddpg"``,
+    ``"distributed_ddpg"``, ``"async_ddpg"``, ...), ``"inverse_model"``, ``"pretrain"`` (a state model
+    of thesis 6.2), ``"sb3_comparison"`` (our baseline and SB3's side by side), ``"sb3_td3"`` or
+    ``"sb3_sac"`` (Stable-Baselines3's, beyond the thesis), or a reference policy: ``"random"``,
+    ``"constant"``, ``"jacobian"``."""
     env_id: str = PLANAR
     thesis_section: str = "6.1"
     hyperparameters: tuple[tuple[str, Any], ...] = ()
     """A DDPG variant's hyperparameters that differ from :class:`reacher.profiles.Hyperparameters`."""
     budget: str = "physical"
-    """A DDPG variant's runs, steps and workers: a key of :data:`BUDGETS`."""
+    """A DDPG variant's runs, steps and workers: a key of :data:`reacher.experiments.methods.BUDGETS`."""
     state_model: tuple[tuple[str, Any], ...] = ()
     """A pretraining's model: ``kind``, ``background_noise`` and ``mean_removal``."""
     representation: str = ""
@@ -72,56 +47,13 @@ class Experiment:
     pretraining experiment whose run ``i`` is run ``i``'s frozen teacher."""
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
-        """The numbers of one run of this experiment under ``profile`` (all that its result depends on)."""
-        if self.method in LEARNERS:
-            runs, steps, workers = (getattr(profile, field) for field in BUDGETS[self.budget])
-            pixels = self.budget in ("endtoend", *PIXEL_BUDGETS)
-            test_episodes = profile.endtoend_test_episodes if pixels else profile.test_episodes
-            protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
-                        "diagnostic_steps": profile.diagnostic_steps}
-            if profile.probe_states != PROBE_STATES:  # named only where it differs: the keys of the first records stay
-                protocol["probe_states"] = profile.probe_states
-            if self.budget in PIXEL_BUDGETS:  # a learning curve: tests and diagnostics along the way
-                protocol.update(curve_points=profile.curve_points, curve_episodes=profile.test_episodes)
-            overrides = dict(self.hyperparameters)
-            if ALGORITHMS[self.method].parallel:
-                protocol["workers"] = overrides["workers"] = workers
-                overrides.setdefault("schedule", profile.parallel_schedule)
-            # every hyperparameter, so that changed defaults never reuse a stale run (those added
-            # since the first records only where they differ from their default: the old keys stay)
-            protocol["hyperparameters"] = key_hyperparameters(get_hyperparameters(**overrides))
-            if self.representation:
-                protocol["runs"] = runs * profile.pretrain_runs
-                protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
-            return protocol
-        if self.method in SB3_LEARNERS:
-            runs, steps, _ = (getattr(profile, field) for field in BUDGETS[self.budget])
-            return {"runs": runs, "steps": steps, "tests": 1, "test_episodes": profile.test_episodes,
-                    "max_episode_steps": get_hyperparameters().max_episode_steps if self.env_id == PLANAR else None,
-                    "settings": SB3_SETTINGS[self.method]}
-        if self.method == "pretrain":
-            model = dict(self.state_model)
-            env = model.pop("env", "planar")
-            memory = {"episodes": profile.memory_episodes, "heldout_episodes": profile.memory_heldout_episodes,
-                      "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]}
-            if env != "planar":  # named only where it is not the planar reacher: 6.2's keys stay as they were
-                memory.update(env=env, episodes=profile.dart_memory_episodes)
-            return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches, "memory": memory,
-                    "model_config": dataclasses.asdict(StateModelConfig())}
-        if self.method == "inverse_model":
-            dart = self.env_id == DART
-            return {"runs": 1 if dart else profile.inverse_runs, "data_episodes": profile.inverse_episodes,
-                    "batches": profile.inverse_batches, "batch_size": profile.inverse_batch_size,
-                    "tests": profile.dart_inverse_tests if dart else profile.inverse_tests,
-                    "test_episodes": profile.dart_test_episodes if dart else profile.test_episodes}
-        if self.method == "sb3_comparison":
-            from reacher.learning.sb3_baseline import PENDULUM_HYPERPARAMETERS, PENDULUM_TEST_EPISODES
-
-            return {"runs": 1, "steps": profile.pendulum_steps, "test_episodes": PENDULUM_TEST_EPISODES,
-                    "hyperparameters": PENDULUM_HYPERPARAMETERS}
-        protocol = {"runs": 1, "tests": profile.inverse_tests, "test_episodes": profile.test_episodes}
-        if self.method == "constant":
-            protocol.update(grid=profile.constant_action_grid, grid_episodes=profile.constant_action_episodes)
+        """The numbers of one run of this experiment under ``profile`` (all that its result depends on):
+        its method's (:meth:`Method.protocol <reacher.experiments.methods.Method.protocol>`), and on a
+        state model the runs on all its pretraining's models and their background."""
+        protocol = method_of(self.method).protocol(self, profile)
+        if self.representation:
+            protocol["runs"] = protocol["runs"] * profile.pretrain_runs
+            protocol["background_noise"] = dict(EXPERIMENTS[self.representation].state_model)["background_noise"]
         return protocol
 
 
@@ -213,7 +145,6 @@ for _name, (_label, _kind, _mean, _env, _teacher) in PIXEL_MODELS.items():
             f"pixels_{_name}", _label, "ddpg", ENCODED, "6.3", budget="hybrid",
             representation=f"pretrain_pixels_{_name}")
 
-PIXELS = "reacher/PixelPlanarReacher-v0"
 ENDTOEND: dict[str, str] = {
     "async_ddpg": "end-to-end asynchronous DDPG", "distributed_ddpg": "end-to-end distributed DDPG",
     "ddpg": "end-to-end DDPG baseline", "drq_ddpg": "end-to-end DDPG baseline, random shifts (DrQ)",

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from reacher.experiments.catalogue import EXPERIMENTS, LEARNERS, PLANAR, SB3_LEARNERS
+from reacher.experiments.catalogue import EXPERIMENTS, PLANAR
+from reacher.experiments.methods import method_of
 from reacher.experiments.records import load_records
 from reacher.experiments.runs import run_specs
 from reacher.profiles import Profile, as_profile
@@ -20,11 +21,11 @@ SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "
 def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "full",
                   names: list[str] | None = None) -> pd.DataFrame:
     """What ``target``'s runs would cost in core-hours, from the wall times that ``measured``'s
-    records hold: core-seconds per environment step (DDPG variants), per batch (pretrainings, inverse models) or
-    per run (the rest), times ``target``'s steps or batches; what a run spends besides (its tests,
-    a memory's generation) scales with its test episodes. A parallel variant is charged every
-    core of the machine it ran on (its workers filled them) in the process schedule, one in the
-    lockstep schedule; any other run one core. Notebook
+    records hold: core-seconds per unit of each run's method (its ``unit``: an environment step of a
+    learner, a batch of a pretraining or an inverse model, else a run), times ``target``'s steps or
+    batches; what a run spends besides (its tests, a memory's generation) scales with its test
+    episodes. A parallel variant is charged every core of the machine it ran on (its workers filled
+    them) in the process schedule, one in the lockstep schedule; any other run one core. Notebook
     03's single runs are charged at the rate of the same variant's 6.1 runs (the same code on the
     same arm), and a lockstep run of ``target`` at the rate of the same variant's lockstep runs
     on the planar reacher where ``measured`` has only worker processes of it (on pixels, at the
@@ -47,9 +48,8 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
             else:
                 note = ", process schedule: an upper bound for lockstep"
         records = load_records(source, measured)
-        steps = declared.method in (*LEARNERS, *SB3_LEARNERS, "sb3_comparison")
-        unit = {"pretrain": "batch", "inverse_model": "batch"}.get(declared.method, "step" if steps else "run")
-        field = {"step": "steps", "batch": "batches"}.get(unit)
+        method = method_of(declared.method)
+        unit, field = method.unit, method.unit_field  # e.g. "step" counted by the protocol's "steps"
         config = specs[0].config
         target_units = config[field] if field else 1
         target_episodes = config.get("tests", 0) * config.get("test_episodes", 0)

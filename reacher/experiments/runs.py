@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from reacher import paths
-from reacher.experiments.catalogue import EXPERIMENTS, SB3_LEARNERS, Experiment
-from reacher.learning.algorithms import ALGORITHMS
-from reacher.profiles import Profile, get_hyperparameters
+from reacher.experiments.catalogue import EXPERIMENTS, Experiment
+from reacher.experiments.methods import method_of
+from reacher.profiles import Profile
 
 
 @dataclass(frozen=True)
@@ -43,9 +43,9 @@ class RunSpec:
 
     @property
     def cores(self) -> int:
-        """Cores the run keeps busy, as its algorithm says (:meth:`DDPG.cores_for`); one for any other method."""
-        algorithm = ALGORITHMS.get(self.config["method"])
-        return algorithm.cores_for(get_hyperparameters(**self.config["hyperparameters"])) if algorithm else 1
+        """Cores the run keeps busy, as its method says (:meth:`reacher.experiments.methods.Method.cores`:
+        a DDPG variant's as its class says, :meth:`DDPG.cores_for`; one for any other method)."""
+        return method_of(self.config["method"]).cores(self.config)
 
     def path(self) -> Path:
         return paths.results_dir(self.profile) / self.experiment.name / self.filename
@@ -77,12 +77,9 @@ class RunSpec:
 
 
 def devices_for(method: str, hyperparameters: dict) -> tuple[str, ...]:
-    """The device types a run of ``method`` can use: a DDPG variant's, as its class says; a model
-    trained by gradient (an inverse model, a pretraining, SB3's TD3 and SAC) any; the reference
-    policies and the SB3 check none but the CPU."""
-    if method in ALGORITHMS:
-        return ALGORITHMS[method].devices_for(get_hyperparameters(**hyperparameters))
-    return ("cpu", "cuda") if method in ("inverse_model", "pretrain", *SB3_LEARNERS) else ("cpu",)
+    """The device types a run of ``method`` can use, as its method says
+    (:meth:`reacher.experiments.methods.Method.devices`)."""
+    return method_of(method).devices(hyperparameters)
 
 
 def experiment(name: str | Experiment) -> Experiment:
@@ -122,12 +119,6 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     return specs
 
 
-def evaluation_seed(run_seed: int, test: int) -> int:
-    """Seed of test ``test`` of the run with ``run_seed``: tests never share episodes with each
-    other, with other runs, or with the training (whose seeds are small)."""
-    return 1_000_000 + 10_000 * run_seed + 1000 * test
-
-
 def readiness(spec: RunSpec, waiting_for: set[str]) -> str:
     """Whether ``spec`` can start, for either backend: ``"wait"`` while a run it requires is among
     ``waiting_for`` (pending or running), ``"ready"`` when every one is written, else the failure
@@ -141,4 +132,4 @@ def readiness(spec: RunSpec, waiting_for: set[str]) -> str:
 
 def files_of(spec: RunSpec) -> list[Path]:
     """What a finished run leaves in the results folder: a pretraining's model, then its record."""
-    return ([spec.model_path()] if spec.experiment.method == "pretrain" else []) + [spec.path()]
+    return ([spec.model_path()] if method_of(spec.experiment.method).writes_model else []) + [spec.path()]
