@@ -48,6 +48,13 @@ def figures_dir(profile: str = "quick") -> Path:
     return path
 
 
+def shown(path: Path) -> Path:
+    """``path`` as messages print it: relative to :func:`output_root` where it lies under it, so
+    that an executed notebook reads the same in every checkout."""
+    path = Path(path).resolve()
+    return path.relative_to(output_root()) if path.is_relative_to(output_root()) else path
+
+
 def write_atomic(path: Path, text: str | bytes | Callable[[BinaryIO], None]) -> None:
     """Write ``text`` (or bytes, or what a function writes into the binary file it is given, such as
     ``torch.save``) to ``path`` through a temporary file and a rename, so a reader never sees half."""

@@ -57,12 +57,12 @@ def test_notebook_runs_at_smoke_profile_and_writes_its_figures(path, tmp_path, m
 
 
 def check_figures(text: str, output, name: str) -> None:
-    """The figures a notebook's output reports are PNGs under its output folder."""
+    """The figures a notebook's output reports are PNGs under its output folder (named relative to it)."""
     figures = re.findall(rf"{FIGURE_MESSAGE}(\S+\.png)", text)
     assert figures, f"{name} reported no figure"
     for figure in figures:
-        assert figure.startswith(str(output))
-        with Image.open(figure) as image:
+        assert not figure.startswith("/") and (output / figure).is_file(), figure
+        with Image.open(output / figure) as image:
             assert image.format == "PNG" and min(image.size) >= 100
 
 

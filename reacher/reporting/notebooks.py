@@ -165,16 +165,32 @@ ADDRESS = re.compile(r" at 0x[0-9a-f]+>")
 """An object's repr names its memory address (``<…Styler at 0x7f…>``), another on each run."""
 
 
+def merged_streams(outputs: list[dict]) -> list[dict]:
+    """Outputs with each run of consecutive chunks of one stream (stdout, stderr) joined into one."""
+    merged: list[dict] = []
+    for output in outputs:
+        previous = merged[-1] if merged else None
+        if (output.get("output_type") == "stream" and previous is not None
+                and previous.get("output_type") == "stream" and previous["name"] == output["name"]):
+            text = "".join(previous["text"]) + "".join(output["text"])
+            previous["text"] = text.splitlines(keepends=True)
+        else:
+            merged.append(output)
+    return merged
+
+
 def without_run_details(notebook: dict) -> dict:
     """An executed notebook without what changes from one execution to the next by itself, so that
     re-executing it on unchanged records rewrites the same bytes: the kernel's and papermill's
     timestamps and durations, the random id of papermill's injected cell, the absolute paths of
     this checkout, and the widget state of progress bars (random model ids; each bar keeps its
     text), the random ids of pandas Styler tables (numbered in order instead) and the memory
-    addresses in object reprs. Outputs,
+    addresses in object reprs; a stream's chunks are joined. Outputs,
     parameters and papermill's status stay."""
     tables = 0
     for cell in notebook["cells"]:
+        if "outputs" in cell:  # the kernel splits one print into stream chunks as its timing falls
+            cell["outputs"] = merged_streams(cell["outputs"])
         metadata = cell.get("metadata", {})
         metadata.pop("execution", None)
         for name in RUN_DETAILS:

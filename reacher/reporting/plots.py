@@ -31,7 +31,7 @@ def save_figure(figure: Figure, label: str, profile: str = "quick") -> Path:
     png = paths.figures_dir(profile) / f"{label}.png"
     figure.savefig(png, dpi=150, bbox_inches="tight")
     figure.savefig(png.with_suffix(".pdf"), bbox_inches="tight", metadata={"CreationDate": None})  # reproducible bytes
-    print(f"{FIGURE_MESSAGE}{png}")
+    print(f"{FIGURE_MESSAGE}{paths.shown(png)}")
     return png
 
 

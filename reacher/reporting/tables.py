@@ -49,7 +49,7 @@ def save_table(table: pd.DataFrame, name: str, profile: str, float_format: str =
     write_atomic(csv, table.to_csv(index=False))
     write_atomic(csv.with_suffix(".md"), table.to_markdown(index=False, floatfmt=".4g") + "\n")
     write_atomic(csv.with_suffix(".tex"), table.to_latex(index=False, float_format=float_format.format))
-    print(f"saved table: {csv}")
+    print(f"saved table: {paths.shown(csv)}")
     return csv
 
 
