@@ -72,7 +72,8 @@ def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tupl
         optimiser.step()
     gripper, target = probe_error(encode(encoder, test[0]), test[1])
     return {"spread at the start": spread, "gripper RMSE": gripper, "target RMSE": target,
-            "temperature at the end": float(encoder.log_temperature.exp()), "CPU s": time.process_time() - started}
+            "temperature at the end": float(encoder.log_temperature.detach().exp()),
+            "CPU s": time.process_time() - started}
 
 
 def main() -> None:
