@@ -72,10 +72,16 @@ def test_the_keypoint_encoder_finds_a_bright_dot_where_it_is():
     assert hp.conv_output == "keypoints"
 
 
-@pytest.mark.parametrize("env_id, values", [(STATES, VECTOR_LEARNER), (PIXELS, VECTOR_PIXEL_LEARNER)])
+REDRAWING = {**VECTOR_PIXEL_LEARNER, "reconstruction_weight": 100.0, "keypoint_temperature": 0.05}
+"""The pixel learner with the spatial autoencoder's loss and a sharp starting softmax (both options on)."""
+
+
+@pytest.mark.parametrize("env_id, values", [(STATES, VECTOR_LEARNER), (PIXELS, VECTOR_PIXEL_LEARNER),
+                                            (PIXELS, REDRAWING)], ids=["states", "pixels", "pixels-redrawing"])
 def test_the_vectorised_learner_resumes_exactly(tmp_path, one_thread, env_id, values):
     """A run stopped between vector steps goes on exactly as one that did not stop: the arms and
-    their generators, the replay rings, the networks, the optimisers and the noise."""
+    their generators, the replay rings, the networks (the frame decoder too), the optimisers and
+    the noise."""
     short = {**values, "num_envs": 8, "warmup_steps": 400, "batch_size": 16, "replay_size": 4000,
              "max_episode_steps": 60}
     straight = train("vectorised_ddpg", env_id, steps=1200, seed=2, progress=False, device="cpu", **short)
@@ -97,6 +103,41 @@ def test_the_vectorised_learner_resumes_exactly(tmp_path, one_thread, env_id, va
 def test_the_vectorised_learner_refuses_an_environment_it_cannot_batch():
     with pytest.raises(ValueError, match="env_id='reacher/DartReacher-v0', expected one of"):
         VectorisedDDPG("reacher/DartReacher-v0", get_hyperparameters(**VECTOR_LEARNER))
+    with pytest.raises(ValueError, match="reconstruction_weight=1.0 redraws frames; reacher/PlanarReacher-v0 gives"):
+        VectorisedDDPG(STATES, get_hyperparameters(**VECTOR_LEARNER, reconstruction_weight=1.0))
+
+
+def test_the_frame_decoder_learns_to_redraw_frames_better_than_their_mean(one_thread):
+    """The spatial autoencoder's decoder, trained with its keypoint encoder on frames of the real
+    arm, redraws held-out frames (pooled to 32 × 32) with less error than the mean frame does: the
+    loss the option adds to the critic's is one that training lowers (measured here: 0.0096 against
+    the mean frame's 0.0107, a ratio of 0.90; the untrained decoder's error is far above both).
+    Deterministic (seeded frames and networks): only floating-point differences between machines
+    move it. 300 Adam steps on 64 frames, about 10 s on one core."""
+    from reacher.envs.kinematics import sample_starts
+    from reacher.envs.planar_rendering import FastRenderer
+    from reacher.learning.networks import FrameDecoder
+
+    def frames(count, seed):
+        angles, target = sample_starts([np.random.default_rng([seed, i]) for i in range(count)])
+        return torch.as_tensor(FastRenderer(64).render(angles, target)[..., None])
+
+    torch.manual_seed(0)
+    encoder = KeypointFront((64, 64, 1), ((16, 4, 4), (16, 3, 1)), centred=True, temperature=0.05)
+    decoder = FrameDecoder(encoder.features, (64, 64, 1))
+    optimiser = torch.optim.Adam([*encoder.parameters(), *decoder.parameters()], lr=1e-3)
+    held_out = frames(256, 99)
+    for step in range(300):
+        batch = frames(64, 1000 + step)
+        loss = decoder.loss(encoder(batch), batch)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    pooled = FrameDecoder.pooled(held_out)
+    mean_frame_error = float(((pooled - pooled.mean(0)) ** 2).mean())
+    with torch.no_grad():
+        redrawn_error = float(decoder.loss(encoder(held_out), held_out))
+    assert redrawn_error < mean_frame_error, (redrawn_error, mean_frame_error)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
