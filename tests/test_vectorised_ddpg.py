@@ -111,7 +111,7 @@ def test_the_frame_decoder_learns_to_redraw_frames_better_than_their_mean(one_th
     """The spatial autoencoder's decoder, trained with its keypoint encoder on frames of the real
     arm, redraws held-out frames (pooled to 32 × 32) with less error than the mean frame does: the
     loss the option adds to the critic's is one that training lowers (measured here: 0.0096 against
-    the mean frame's 0.0107, a ratio of 0.90; the untrained decoder's error is far above both).
+    the mean frame's 0.0107, a ratio of 0.90).
     Deterministic (seeded frames and networks): only floating-point differences between machines
     move it. 300 Adam steps on 64 frames, about 10 s on one core."""
     from reacher.envs.kinematics import sample_starts
