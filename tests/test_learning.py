@@ -45,8 +45,8 @@ The bars, and why they are where they are (calibrated with ``bench/learning_marg
   A test of one seed would pass or fail for ever by the seed's choice, and one of several seeds
   at 2–3 minutes each would still fail in about 2 of 5 runs of CI (distributed, 4 seeds: 0.8⁴)
   or 1 of 40 (asynchronous, 4 seeds: 0.4⁴), on per-seed rates that 5 seeds barely estimate. At the
-  thesis' 1 600 000 steps (results/full/) the five distributed runs tested 81–198 mean steps (seed
-  0's best corner: 725), and of the five asynchronous runs three
+  thesis' 1 600 000 steps (results/full/) twelve of the fifteen distributed runs tested 81–224 mean
+  steps and three 631–819 (seed 0's best corner: 725), and of the first five asynchronous runs three
   reached (122, 149, 351 mean steps) and two ended at the corner (+1, +1) (seeds 0 and 3: 727 and 665): even
   at the thesis' budget one asynchronous seed in 2.5 fails such a bar, and the distributed
   variant's budget that reliably beats the corners lies between 200 000 and 1 600 000 steps, at
