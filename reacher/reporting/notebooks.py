@@ -183,23 +183,24 @@ def without_run_details(notebook: dict) -> dict:
     """An executed notebook without what changes from one execution to the next by itself, so that
     re-executing it on unchanged records rewrites the same bytes: the kernel's and papermill's
     timestamps and durations, the random id of papermill's injected cell, the absolute paths of
-    this checkout, and the widget state of progress bars (random model ids; each bar keeps its
-    text), the random ids of pandas Styler tables (numbered in order instead) and the memory
-    addresses in object reprs; a stream's chunks are joined. Outputs,
-    parameters and papermill's status stay."""
+    this checkout, progress bars (widgets with random model ids, and their rates and times), the
+    random ids of pandas Styler tables (numbered in order instead) and the memory addresses in
+    object reprs; a stream's chunks are joined. Outputs, parameters and papermill's status stay."""
     tables = 0
     for cell in notebook["cells"]:
-        if "outputs" in cell:  # the kernel splits one print into stream chunks as its timing falls
-            cell["outputs"] = merged_streams(cell["outputs"])
         metadata = cell.get("metadata", {})
         metadata.pop("execution", None)
         for name in RUN_DETAILS:
             metadata.get("papermill", {}).pop(name, None)
         if "injected-parameters" in metadata.get("tags", []):
             cell["id"] = "injected-parameters"
+        # a progress bar's output (its widget, its last text) is the run's timing, not its result
+        # and the kernel splits one print into stream chunks as its timing falls
+        if "outputs" in cell:
+            cell["outputs"] = merged_streams([output for output in cell["outputs"]
+                                              if WIDGET_VIEW not in output.get("data", {})])
         for output in cell.get("outputs", []):
             data = output.get("data", {})
-            data.pop(WIDGET_VIEW, None)
             if "text/html" in data:  # a pandas Styler's table ids carry a random uuid
                 html = "".join(data["text/html"])
                 for uuid_ in dict.fromkeys(STYLER_ID.findall(html)):

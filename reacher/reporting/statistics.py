@@ -163,7 +163,10 @@ def performance_profiles(marked: pd.DataFrame, profile: str) -> Figure:
             if len(x):
                 ax.step(levels, performance_profile(x, levels), where="post", label=f"{label} (n = {len(x)})")
         ax.set(xlabel=f"{measure} τ (%)", title=f"runs with {measure} above τ ({profile})")
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+        else:  # records made before the per-episode steps that direct reach needs
+            ax.text(0.5, 0.5, "not recorded", transform=ax.transAxes, ha="center", va="center")
     axes[0].set_ylabel("share of runs")
     figure.tight_layout()
     return figure
