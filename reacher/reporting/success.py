@@ -15,6 +15,7 @@ import pandas as pd
 from reacher.experiments import EXPERIMENTS, load_records, run_specs, scores_table
 from reacher.learning.evaluation import CORNERS, direct_reach, matching_corner, reference_outcomes
 from reacher.profiles import Profile, get_profile
+from reacher.reporting import thesis
 from reacher.reporting.tables import bootstrap_interval
 
 PLANAR_DYNAMICS = ("reacher/PlanarReacher-v0", "reacher/EncodedPlanarReacher-v0", "reacher/PixelPlanarReacher-v0")
@@ -351,3 +352,26 @@ __all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_
            "SAME_EPISODES_COLUMN", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
            "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels",
            "reference_scores", "score_summary", "success_table", "verdict", "with_verdicts"]
+
+
+def mujoco_check_table(records: dict[str, list[dict]], sources: dict[str, str],
+                       random_return: float) -> tuple[pd.DataFrame, str]:
+    """The external check on Gymnasium's MuJoCo reacher: each implementation's mean test return
+    over its runs (``records``: experiment name → runs; ``sources``: name → what it is), with the
+    interval and SD across runs, the uniformly random policy's return, and the published returns
+    (:data:`reacher.reporting.thesis.PUBLISHED_MUJOCO_REACHER`); and each run's return in words."""
+    rows, per_run = [], []
+    for name, source in sources.items():
+        returns = np.array([record["tests"][0]["mean_return"] for record in records.get(name, [])])
+        if not len(returns):
+            continue
+        kind, low, high = interval(returns)
+        spread = f"; {kind} {low:.2f} … {high:.2f}" if len(returns) > 1 else ""
+        rows.append({"source": f"{source} ({len(returns)} run{'s' * (len(returns) > 1)}, mean{spread})",
+                     "environment": "Reacher-v5", "steps": f"{records[name][0]['config']['steps']:,}".replace(",", " "),
+                     "return": float(returns.mean()), "±": float(returns.std(ddof=1)) if len(returns) > 1 else None})
+        per_run.append(f"{source}: {', '.join(f'{r:.2f}' for r in returns)}")
+    rows.append({"source": "uniformly random policy", "environment": "Reacher-v5", "steps": "0",
+                 "return": random_return, "±": None})
+    table = pd.concat([pd.DataFrame(rows), thesis.PUBLISHED_MUJOCO_REACHER], ignore_index=True)
+    return table, f"Per run: {'; '.join(per_run)} (± is the SD over runs)."

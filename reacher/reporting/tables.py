@@ -296,4 +296,3 @@ def vae_convergence(pretraining: pd.DataFrame, vae_records: list[dict], vae: str
         "carried anything, and a decoder that has learnt "
         "to ignore its input (then pure noise) gives the encoder almost no gradient to leave it (posterior collapse). "
         "KL annealing or free bits are the usual remedies; they are beyond the thesis' VAE and not tried here.")
-

@@ -1,0 +1,115 @@
+"""The notebooks' computed sentences and the MuJoCo check's table, on the committed records."""
+
+from __future__ import annotations
+
+import re
+
+import pandas as pd
+import pytest
+
+from reacher.experiments import EXPERIMENTS, run_experiments
+from reacher.profiles import get_profile
+from reacher.reporting import thesis
+from reacher.reporting.sentences import (
+    ablation_sentence, describe_row, ordering_sentence, reach_sentence, verdict_sentence,
+)
+from reacher.reporting.success import (
+    CONSTANT_LABEL, RANDOM_LABEL, REFERENCES, SAME_EPISODES_COLUMN, mujoco_check_table, reach_verdicts, success_table,
+)
+from reacher.reporting.tables import ablation_summary, diagnosed_runs
+
+VARIANTS = ["physical_ddpg", "physical_distributed_ddpg", "physical_async_ddpg"]
+ORDER = ["asynchronous DDPG", "distributed DDPG", "DDPG baseline"]
+
+
+@pytest.fixture(scope="module")
+def full_table() -> pd.DataFrame:
+    """The full profile's 6.1 table from its committed records, the first 3 runs of each variant
+    (each test's corners are replayed: about a second a test), computing no run."""
+    full = get_profile("full")
+    records = run_experiments([*VARIANTS, *REFERENCES], full, core_hours=0, progress=False)
+    return success_table({name: records[name][:3] for name in VARIANTS}, {name: records[name] for name in REFERENCES},
+                         full, thesis.PHYSICAL_STATES)
+
+
+def test_a_described_row_gives_the_tables_numbers_and_says_what_it_lacks(full_table):
+    rows = full_table.set_index("experiment")
+    row = rows.loc["distributed DDPG"]
+    text = describe_row("distributed DDPG", row, corners=[(1.0, 1.0), None])
+    assert text.startswith(f"distributed DDPG {row['mean']:.1f} % ({row['interval']} {row['low']:.1f}–")
+    assert f"n = {row['n']}" in text and f"{row['mean steps']:.0f} mean steps" in text
+    assert f"{row['runs at a corner']} runs at a corner: (1, 1)" in text
+    assert text.endswith(f"; verdict: {row['verdict']})")
+    assert describe_row("x", pd.Series({"n": 0})) == "x: no runs yet"
+    single = row.copy()
+    single["n"] = 1
+    assert "one run, no interval" in describe_row("x", single)
+
+
+def test_the_ordering_sentence_judges_the_means_and_names_the_rows_that_reach(full_table):
+    rows = full_table.set_index("experiment")
+    text = ordering_sentence(full_table, ORDER)
+    means = [rows.loc[label, "mean"] for label in ORDER]
+    holds = means[0] > means[1] > means[2]
+    assert f"The thesis' ordering {'holds' if holds else 'does not hold'} in the means" in text
+    reach = [label for label in ORDER if rows.loc[label, "mean steps"] < rows.loc[label, SAME_EPISODES_COLUMN]]
+    assert text.endswith(": " + (", ".join(reach) or "none") + ".")
+    for label in ORDER:
+        assert f"{label} {rows.loc[label, 'mean']:.1f} %" in text
+    # a row without runs: the ordering is not judged
+    without = full_table.assign(n=[0 if label == "DDPG baseline" else n
+                                   for label, n in zip(full_table["experiment"], full_table["n"], strict=True)])
+    text = ordering_sentence(without, ORDER)
+    assert "No runs yet of DDPG baseline: the thesis' ordering cannot be judged" in text
+    assert "ordering holds" not in text and "does not hold" not in text
+
+
+def test_the_reach_sentence_sorts_rows_by_the_tables_reach_verdict_and_counts_missing_runs(full_table):
+    table = reach_verdicts(full_table)
+    rows = table.set_index("experiment")
+    planned = {label: 3 if label == "DDPG baseline" else 15 for label in ORDER}
+    text = reach_sentence(table, planned, "full")
+    reach_part = re.search(r"\*\*reach\*\*: (.*?); \*\*do not reach\*\*", text).group(1)
+    for label in ORDER:
+        if rows.loc[label, "reaches"] == "reaches":
+            assert label in reach_part
+        else:
+            assert label not in reach_part
+        n = int(rows.loc[label, "n"])
+        assert (f"{label} on {n} of its {planned[label]} runs so far" in text) == (n < planned[label])
+    assert f"best constant action's {rows.loc[CONSTANT_LABEL, 'mean steps']:.0f} mean steps" in text
+
+
+def test_the_verdict_sentence_starts_from_the_reference_levels(full_table):
+    rows = full_table.set_index("experiment")
+    text = verdict_sentence(full_table, ["DDPG baseline", "DDPG baseline"])
+    assert text.startswith(f"Random policy {rows.loc[RANDOM_LABEL, 'mean']:.1f} %, best constant action "
+                           f"{rows.loc[CONSTANT_LABEL, 'mean']:.1f} %")
+    assert text.count("DDPG baseline") == 1  # each row once
+
+
+def test_the_ablation_sentence_counts_the_parallel_runs_at_a_corner():
+    quick = get_profile("quick")
+    names = [name for name, e in EXPERIMENTS.items() if e.budget == "ablation"]
+    runs = diagnosed_runs(run_experiments(names, quick, core_hours=0, progress=False))
+    ablation = ablation_summary(runs)
+    references = {"corner (+1, +1)": 681.0, "corner (+1, −1)": 390.0, "best constant action": 366.0}
+    text = ablation_sentence(ablation, runs, references, EXPERIMENTS["ablation_ddpg_critic_alone"].label, "quick")
+    parallel = runs[runs["variant"] != "ddpg"]
+    assert f"{int(parallel['at corner'].sum())} of {len(parallel)} runs end at a corner" in text
+    assert f"{int((parallel['mean_steps'] < 340).sum())} end 50 steps or more below" in text
+    assert f"(`quick` records: {len(runs)} runs)" in text
+
+
+def test_the_mujoco_check_table_averages_each_implementations_runs():
+    quick = get_profile("quick")
+    checks = {"mujoco_reacher_ddpg": "our DDPG baseline", "mujoco_reacher_sb3_td3": "TD3 (Stable-Baselines3)"}
+    records = run_experiments(list(checks), quick, core_hours=0, progress=False, device="cpu")
+    table, per_run = mujoco_check_table(records, checks, random_return=-42.5)
+    ours = [r["tests"][0]["mean_return"] for r in records["mujoco_reacher_ddpg"]]
+    row = table[table["source"].str.startswith("our DDPG baseline")].iloc[0]
+    assert row["return"] == pytest.approx(sum(ours) / len(ours))
+    assert f"({len(ours)} run" in row["source"]
+    assert table.loc[table["source"] == "uniformly random policy", "return"].item() == -42.5
+    assert len(table) == 3 + len(thesis.PUBLISHED_MUJOCO_REACHER)
+    assert per_run.startswith("Per run: our DDPG baseline: " + ", ".join(f"{r:.2f}" for r in ours))
