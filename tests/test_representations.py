@@ -184,6 +184,26 @@ def test_the_encoded_reacher_observes_only_the_models_output(tmp_path):
     assert np.array_equal(encoded.lengths, planar.lengths) and np.array_equal(encoded.successes, planar.successes)
 
 
+
+def test_the_batched_encoded_reacher_encodes_the_last_frames_of_ended_episodes_and_resumes_its_arms(tmp_path):
+    """A learner stores ``info["final_obs"]`` as an ended episode's s': it must be a code like every
+    observation (it was the raw frame, which a replay memory of codes refused), and the batch's
+    state (for the lockstep schedule's checkpoints) is its arms'."""
+    from reacher.registry import make_vec_env
+
+    path = tmp_path / "model.pt"
+    save_state_model(build_state_model("internal"), path)
+    env = make_vec_env("reacher/EncodedPlanarReacher-v0", 3, model=str(path), max_episode_steps=5)
+    env.reset(seed=7)
+    saved = env.state_dict()
+    for _ in range(5):
+        observations, _, terminated, truncated, info = env.step(np.zeros((3, 2), dtype=np.float32))
+    assert (terminated | truncated).all() and info["final_obs"].shape == observations.shape == (3, 4)
+    env.load_state_dict(saved)  # back to the first step: the same five steps end the same way
+    for _ in range(5):
+        again, _, _, _, info_again = env.step(np.zeros((3, 2), dtype=np.float32))
+    assert np.allclose(info_again["final_obs"], info["final_obs"]) and np.allclose(again, observations)
+
 def test_a_ddpg_run_on_a_state_model_reuses_its_pretraining_and_links_its_record(tmp_path, monkeypatch):
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
     records = run_experiments(["hybrid_forward_clean"], "smoke", processes=2, progress=False)["hybrid_forward_clean"]

@@ -100,6 +100,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in [
                thesis_section=BEYOND, hyperparameters=tuple(VECTOR_LEARNER.items()), budget="vector_learner"),
 ]}
 
+HYBRID_BEYOND = "6.2, beyond the thesis"
+"""The section of 6.2's rows learnt by distributed DDPG with per-worker replay (lockstep), the
+learner that reaches best on physical states at these budgets, beside the thesis' DDPG-baseline rows."""
+
 STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {
     # tab:experimentsHybrid's rows in the thesis' order:
     # name → (experiment, background enabled, model kind, background noise, mean removal)
@@ -112,7 +116,8 @@ STATE_MODELS: dict[str, tuple[str, str, str, bool, bool]] = {
     "forward_clean": ("forward model w. physical states", "no", "forward", False, False),
 }
 """Thesis 6.2's state models: each is pretrained (``pretrain_<name>``) and the DDPG baseline learns
-on its output (``hybrid_<name>``); their label is "<experiment>, background <enabled>"."""
+on its output (``hybrid_<name>``), and, beyond the thesis, distributed DDPG with replay
+(``hybrid_replay_<name>``); their label is "<experiment>, background <enabled>"."""
 for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.items():
     _label = f"{_experiment}, background {_enabled}"
     EXPERIMENTS[f"pretrain_{_name}"] = Experiment(
@@ -120,6 +125,10 @@ for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.it
         state_model=(("kind", _kind), ("background_noise", _background), ("mean_removal", _mean)))
     EXPERIMENTS[f"hybrid_{_name}"] = Experiment(
         f"hybrid_{_name}", _label, "ddpg", ENCODED, "6.2", budget="hybrid", representation=f"pretrain_{_name}")
+    EXPERIMENTS[f"hybrid_replay_{_name}"] = Experiment(
+        f"hybrid_replay_{_name}", f"{_label} (distributed DDPG with replay)", "distributed_ddpg", ENCODED,
+        HYBRID_BEYOND, hyperparameters=(("schedule", "lockstep"), ("worker_replay", 100_000)), budget="hybrid",
+        representation=f"pretrain_{_name}")
 
 PIXEL_MODELS: dict[str, tuple[str, str, bool, str, str]] = {
     # tab:rawScoresPixels' row first: name → (label, model kind, mean removal, memory's reacher, teacher)

@@ -50,9 +50,10 @@ class StateModelObservation(gym.ObservationWrapper):
 
 
 class StateModelVecObservation(gym.vector.VectorWrapper):
-    """:class:`StateModelObservation` for a batch: every sub-environment's frame encoded in one call
-    (``info["final_obs"]``, which the tests do not read, stays pixels). Gymnasium's
-    ``VectorObservationWrapper`` refuses the batched reacher's same-step autoreset, hence ours."""
+    """:class:`StateModelObservation` for a batch: every sub-environment's frame encoded in one call,
+    ``info["final_obs"]`` (the last frames of the episodes that ended, which a learner stores as
+    their s') too. Gymnasium's ``VectorObservationWrapper`` refuses the batched reacher's same-step
+    autoreset, hence ours. Its state (for a checkpoint) is the arms'."""
 
     def __init__(self, env: gym.vector.VectorEnv, model: nn.Module, device: str | torch.device = "cpu") -> None:
         super().__init__(env)
@@ -67,7 +68,15 @@ class StateModelVecObservation(gym.vector.VectorWrapper):
 
     def step(self, actions: Any) -> tuple[np.ndarray, Any, Any, Any, dict]:
         observations, rewards, terminated, truncated, info = self.env.step(actions)
+        if "final_obs" in info:
+            info = {**info, "final_obs": self.observations(info["final_obs"])}
         return self.observations(observations), rewards, terminated, truncated, info
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.env.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.env.load_state_dict(state)
 
     @torch.no_grad()
     def observations(self, observations: np.ndarray) -> np.ndarray:
