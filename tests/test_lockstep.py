@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from reacher import paths
-from reacher.learning.checkpoints import load_checkpoint
+from reacher.learning.checkpoints import check_resumable, load_checkpoint
 from reacher.experiments import EXPERIMENTS, run_specs
-from reacher.profiles import get_profile
+from reacher.profiles import get_hyperparameters, get_profile
 from reacher.learning.training import train
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -105,7 +105,6 @@ def test_bad_schedules_and_mixed_checkpoints_are_clear_errors(tmp_path):
         train("async_ddpg", "reacher/DartReacher-v0", steps=100, workers=2, schedule="lockstep", progress=False)
     with pytest.raises(ValueError, match="device='cuda'.*schedule='lockstep'"):
         from reacher.learning.algorithms import AsyncDDPG
-        from reacher.profiles import get_hyperparameters
 
         AsyncDDPG("reacher/PlanarReacher-v0", get_hyperparameters(workers=2), device="cuda")
     train("distributed_ddpg", steps=200, workers=2, schedule="lockstep", checkpoint=tmp_path / "run.pt", progress=False)
@@ -113,6 +112,18 @@ def test_bad_schedules_and_mixed_checkpoints_are_clear_errors(tmp_path):
         train("distributed_ddpg", steps=400, workers=2, checkpoint=tmp_path / "run.pt", progress=False)
     with pytest.raises(ValueError, match="parallel_schedule='threads'"):
         get_profile("quick", parallel_schedule="threads")
+
+
+def test_either_schedule_refuses_the_others_checkpoint_and_other_hyperparameters():
+    hp = get_hyperparameters(workers=2)
+    check_resumable({"hyperparameters": hp}, None, "processes", hp)  # written before lockstep existed
+    check_resumable({"schedule": "lockstep", "hyperparameters": hp}, None, "lockstep", hp)
+    with pytest.raises(ValueError, match="written by the processes schedule; it cannot resume a lockstep run"):
+        check_resumable({"hyperparameters": hp}, None, "lockstep", hp)
+    with pytest.raises(ValueError, match="lockstep schedule; it cannot resume a run of worker processes"):
+        check_resumable({"schedule": "lockstep", "hyperparameters": hp}, None, "processes", hp)
+    with pytest.raises(ValueError, match="written with"):
+        check_resumable({"hyperparameters": get_hyperparameters(workers=3)}, None, "processes", hp)
 
 
 def test_every_committed_record_is_found_under_its_key():

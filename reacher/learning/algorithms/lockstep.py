@@ -36,7 +36,7 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.checkpoints import check_resumable, load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
 from reacher.learning.replay import ReturnReplayBuffer
@@ -280,11 +280,7 @@ def run_lockstep(name: str, algorithm: Callable[..., None], networks: Any, env_i
     workers = LockstepWorkers(env_id, env_kwargs, hp, seed, device, networks if local_copies else None, between_rounds)
     saved = load_checkpoint(checkpoint)
     if saved is not None:
-        if saved.get("schedule") != "lockstep":
-            raise ValueError(f"the checkpoint {checkpoint} was written by the process schedule; it cannot resume a "
-                             f"lockstep run (delete it to start anew)")
-        if saved["hyperparameters"] != hp:
-            raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
+        check_resumable(saved, checkpoint, "lockstep", hp)
         networks.load_state_dict(saved["networks"])
         workers.load_state_dict(saved["workers"])
     workers.total_steps = total_steps

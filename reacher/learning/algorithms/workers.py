@@ -25,7 +25,7 @@ import torch.multiprocessing as mp
 from torch import nn
 from tqdm.auto import tqdm
 
-from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
+from reacher.learning.checkpoints import check_resumable, load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
 from reacher.learning.networks import actor_and_critic
@@ -200,11 +200,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     records: list[Episode] = []
     start_step, start_updates, wall_time = 0, 0, 0.0
     if saved is not None:
-        if saved.get("schedule", "processes") != "processes":
-            raise ValueError(f"the checkpoint {checkpoint} was written by the {saved['schedule']} schedule; it cannot "
-                             f"resume a run of worker processes (delete it to start anew)")
-        if saved["hyperparameters"] != hp:
-            raise ValueError(f"the checkpoint was written with {saved['hyperparameters']}, not {hp}")
+        check_resumable(saved, checkpoint, "processes", hp)
         networks.load_state_dict(saved["networks"])
         records, start_step, start_updates, wall_time = (saved["records"], saved["step"], saved["updates"],
                                                          saved["wall_time"])
