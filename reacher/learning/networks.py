@@ -35,6 +35,24 @@ def _final_layer(inputs: int, outputs: int) -> nn.Linear:
     return layer
 
 
+def scaled_frames(frames: torch.Tensor) -> torch.Tensor:
+    """Frames (N, H, W, C) on the 0–255 scale, uint8 or float → float32 (N, C, H, W) in [0, 1]."""
+    return frames.permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+
+
+def conv_stack(channels: int, side: int,
+               layers: Sequence[tuple[int, int, int]]) -> tuple[nn.Sequential, tuple[int, int, int]]:
+    """Convolutions ``layers`` = ((filters, kernel, stride), ...) on (N, ``channels``, ``side``, ``side``),
+    each with 'same' padding (kernel // 2) and a ReLU, then a flatten; and the shape (C, S, S) of the last maps.
+    (Modules in that order: saved state_dicts name them ``0``, ``2``, ….)"""
+    modules: list[nn.Module] = []
+    for filters, kernel, stride in layers:
+        modules += [nn.Conv2d(channels, filters, kernel, stride, kernel // 2), nn.ReLU()]
+        channels = filters
+        side = (side + 2 * (kernel // 2) - kernel) // stride + 1
+    return nn.Sequential(*modules, nn.Flatten()), (channels, side, side)
+
+
 class ConvFront(nn.Module):
     """Frames on the 0–255 scale, (N, H, W, C) or one (H, W, C), uint8 or float → features
     (N, features) or (features,): convolutions ``layers`` = ((filters, kernel, stride), ...) with
@@ -45,18 +63,13 @@ class ConvFront(nn.Module):
                  centred: bool = False) -> None:
         super().__init__()
         side, _, channels = frame_shape
-        modules: list[nn.Module] = []
-        for count, kernel, stride in layers:
-            modules += [nn.Conv2d(channels, count, kernel, stride, kernel // 2), nn.ReLU()]
-            channels = count
-            side = (side + 2 * (kernel // 2) - kernel) // stride + 1
-        self.net = nn.Sequential(*modules, nn.Flatten())
-        self.features = channels * side * side
+        self.net, maps = conv_stack(channels, side, layers)
+        self.features = math.prod(maps)
         self.offset = 0.5 if centred else 0.0
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         single = frames.dim() == 3
-        x = (frames.unsqueeze(0) if single else frames).permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+        x = scaled_frames(frames.unsqueeze(0) if single else frames)
         if self.offset:
             x = x - self.offset
         # One layout whatever came in: with one channel, a uint8 and a float frame give strides that
@@ -105,8 +118,7 @@ class FrameDecoder(nn.Module):
     @staticmethod
     def pooled(frames: torch.Tensor) -> torch.Tensor:
         """Frames (N, H, W, C) on the 0–255 scale → (N, C · H/2 · W/2) in [0, 1], what the decoder draws."""
-        x = frames.permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
-        return nn.functional.avg_pool2d(x, 2).flatten(1)
+        return nn.functional.avg_pool2d(scaled_frames(frames), 2).flatten(1)
 
     def loss(self, features: torch.Tensor, frames: torch.Tensor) -> torch.Tensor:
         """Mean squared error of the redrawn frames, per pixel."""

@@ -24,6 +24,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from reacher.learning.networks import conv_stack, scaled_frames
 from reacher.profiles import StateModelConfig
 
 MODEL_KINDS = ("internal", "autoencoder", "forward")
@@ -36,7 +37,7 @@ def as_input(frames: torch.Tensor) -> torch.Tensor:
         frames = frames.unsqueeze(-1)
     if frames.dim() != 4 or frames.shape[-1] not in (1, 3):
         raise ValueError(f"frames of shape {tuple(frames.shape)}; expected (N, H, W), (N, H, W, 1) or (N, H, W, 3)")
-    return frames.permute(0, 3, 1, 2).to(torch.float32) * (1.0 / 255.0)
+    return scaled_frames(frames)
 
 
 class ConvEncoder(nn.Module):
@@ -44,17 +45,9 @@ class ConvEncoder(nn.Module):
 
     def __init__(self, config: StateModelConfig, image_size: int = 64, channels: int = 1) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        for filters in config.conv_filters:
-            layers += [nn.Conv2d(channels, filters, config.kernel_size, config.stride, config.kernel_size // 2),
-                       nn.ReLU()]
-            channels = filters
-        self.net = nn.Sequential(*layers, nn.Flatten())
-        side = image_size
-        for _ in config.conv_filters:
-            side = math.ceil(side / config.stride)
-        self.output_shape = (channels, side, side)
-        self.features = channels * side * side
+        self.net, self.output_shape = conv_stack(
+            channels, image_size, [(filters, config.kernel_size, config.stride) for filters in config.conv_filters])
+        self.features = math.prod(self.output_shape)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
