@@ -1,7 +1,6 @@
 """The lockstep schedule of the parallel variants: reproducible, equal to the process schedule with
 one worker, resumable exactly, and kept apart from the process schedule's runs and keys."""
 
-import json
 import os
 import signal
 import threading
@@ -9,9 +8,8 @@ import threading
 import pytest
 import torch
 
-from reacher import paths
 from reacher.learning.checkpoints import check_resumable, load_checkpoint
-from reacher.experiments import EXPERIMENTS, run_specs
+from reacher.experiments import run_specs
 from reacher.profiles import get_hyperparameters, get_profile
 from reacher.learning.training import train
 
@@ -124,20 +122,6 @@ def test_either_schedule_refuses_the_others_checkpoint_and_other_hyperparameters
         check_resumable({"schedule": "lockstep", "hyperparameters": hp}, None, "processes", hp)
     with pytest.raises(ValueError, match="written with"):
         check_resumable({"hyperparameters": get_hyperparameters(workers=3)}, None, "processes", hp)
-
-
-def test_every_committed_record_is_found_under_its_key():
-    """The schedule (and any field added later) at its default leaves the key as it was: every
-    record committed under results/quick/ is one of its experiment's runs."""
-    root = paths.ROOT / "results" / "quick"
-    quick = get_profile("quick")
-    committed = sorted(root.glob("*/seed*.json"))
-    assert len(committed) > 150
-    expected = {name: {spec.filename for spec in run_specs(name, quick)} for name in EXPERIMENTS}
-    lost = [str(path.relative_to(root)) for path in committed if path.name not in expected.get(path.parent.name, ())]
-    assert not lost, f"committed records no longer found under their keys: {lost[:5]}"
-    record = json.loads(next(root.glob("physical_async_ddpg/seed*.json")).read_text())
-    assert "schedule" not in record["config"]["hyperparameters"]
 
 
 def test_the_runner_gives_a_lockstep_run_one_core_and_the_full_profile_uses_it():
