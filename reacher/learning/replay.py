@@ -1,6 +1,7 @@
 """The replay memory of the DDPG baseline: a ring buffer of transitions in one tensor, or, for
-frames (thesis 6.3, end to end), in uint8 tensors of frames beside one of the rest; and the
-memory of a parallel worker with replay (beyond the thesis), which keeps n-step returns."""
+frames (thesis 6.3, end to end), in uint8 tensors of frames beside one of the rest; the memory of
+a parallel worker with replay (beyond the thesis), which keeps n-step returns; and the vectorised
+learner's. All of them are a :class:`RingMemory`: one ring, one draw, one state dict."""
 
 from __future__ import annotations
 
@@ -10,21 +11,68 @@ import numpy as np
 import torch
 
 
-class ReplayBuffer:
-    """Transitions (s, a, r, s', terminal) in a preallocated ring of ``capacity`` rows on ``device``.
+def _packed(values: torch.Tensor) -> torch.Tensor | bytes:
+    """``values`` as a state dict keeps them, on the CPU: uint8 frames zlib-compressed (mostly black:
+    100 000 of them take 16 MB, not 400, so a long run's checkpoint can travel to the next machine),
+    anything else as a copy."""
+    values = values.cpu()
+    return zlib.compress(values.numpy().tobytes(), 1) if values.dtype == torch.uint8 else values.clone()
 
-    One row holds all five, so a minibatch is one gather. Sampling is uniform, with replacement,
-    from the rows filled so far, drawn from ``generator`` (reproducible).
+
+def _unpacked(saved: torch.Tensor | bytes, shape: tuple[int, ...]) -> torch.Tensor:
+    """What :func:`_packed` gave, as a tensor of ``shape`` (checkpoints of frames written before the
+    compression hold plain tensors)."""
+    if isinstance(saved, bytes):
+        return torch.from_numpy(np.frombuffer(zlib.decompress(saved), dtype=np.uint8).copy()).reshape(shape)
+    return saved
+
+
+class RingMemory:
+    """The core of the memories below: the tensors named ``NAMES`` hold one ring of ``capacity`` rows
+    on ``device`` (a new row replaces the oldest), rows are drawn uniformly, with replacement, from
+    those filled so far by ``generator`` (reproducible), and the filled rows are the state dict."""
+
+    NAMES: tuple[str, ...] = ()
+
+    def __init__(self, capacity: int, device: torch.device | str = "cpu",
+                 generator: torch.Generator | None = None) -> None:
+        self.capacity, self.device, self.generator = capacity, torch.device(device), generator
+        self.size = 0
+        self.position = 0
+
+    def advance(self) -> None:
+        """The row at ``position`` is written: move on to the next (the oldest once the ring is full)."""
+        self.position = (self.position + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def draw(self, batch_size: int) -> torch.Tensor:
+        """``batch_size`` random indices of filled rows."""
+        return torch.randint(0, self.size, (batch_size,), generator=self.generator, device=self.device)
+
+    def state_dict(self) -> dict:
+        return {**{name: _packed(getattr(self, name)[: self.size]) for name in self.NAMES},
+                "size": self.size, "position": self.position}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.size, self.position = state["size"], state["position"]
+        for name in self.NAMES:
+            target = getattr(self, name)
+            target[: self.size] = _unpacked(state[name], (self.size, *target.shape[1:])).to(self.device)
+
+
+class ReplayBuffer(RingMemory):
+    """Transitions (s, a, r, s', terminal) in a :class:`RingMemory` of ``capacity`` rows on ``device``.
+
+    One row holds all five, so a minibatch is one gather.
     """
+
+    NAMES = ("rows",)
 
     def __init__(self, capacity: int, state_dim: int, action_dim: int, device: torch.device | str = "cpu",
                  generator: torch.Generator | None = None) -> None:
-        self.capacity, self.state_dim, self.action_dim = capacity, state_dim, action_dim
-        self.device = torch.device(device)
+        super().__init__(capacity, device, generator)
+        self.state_dim, self.action_dim = state_dim, action_dim
         self.rows = torch.zeros(capacity, 2 * state_dim + action_dim + 2, device=self.device)
-        self.generator = generator
-        self.size = 0
-        self.position = 0
 
     def add(self, state, action, reward: float, next_state, terminal: bool) -> None:
         s, a = self.state_dim, self.action_dim
@@ -34,22 +82,13 @@ class ReplayBuffer:
         row[s + a] = reward
         row[s + a + 1:2 * s + a + 1] = torch.as_tensor(next_state)
         row[-1] = float(terminal)
-        self.position = (self.position + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
+        self.advance()
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         """(states, actions, rewards, next states, terminal flags) of ``batch_size`` random rows."""
-        index = torch.randint(0, self.size, (batch_size,), generator=self.generator, device=self.device)
-        batch = self.rows[index]
+        batch = self.rows[self.draw(batch_size)]
         s, a = self.state_dim, self.action_dim
         return batch[:, :s], batch[:, s:s + a], batch[:, s + a], batch[:, s + a + 1:2 * s + a + 1], batch[:, -1]
-
-    def state_dict(self) -> dict:
-        return {"rows": self.rows[: self.size].cpu().clone(), "size": self.size, "position": self.position}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.size, self.position = state["size"], state["position"]
-        self.rows[: self.size] = state["rows"].to(self.device)
 
 
 class ReturnReplayBuffer(ReplayBuffer):
@@ -72,22 +111,21 @@ class ReturnReplayBuffer(ReplayBuffer):
         return states, actions, targets
 
 
-class FrameReplayBuffer:
+class FrameReplayBuffer(RingMemory):
     """:class:`ReplayBuffer`'s interface for frame observations: the frames s and s' as uint8
     (capacity, H, W, C) tensors (a quarter of float32's memory: 100 000 transitions of 64×64 grey
     frames take 0.8 GB), actions, rewards and terminal flags in a float row beside them."""
 
+    NAMES = ("frames", "next_frames", "rows")
+
     def __init__(self, capacity: int, frame_shape: tuple[int, ...], action_dim: int,
                  device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> None:
-        self.capacity, self.action_dim = capacity, action_dim
-        self.device = torch.device(device)
+        super().__init__(capacity, device, generator)
+        self.action_dim = action_dim
         # empty, not zeros: only the rows filled are ever read, and zeroing 0.8 GB took seconds a run
         self.frames = torch.empty(capacity, *frame_shape, dtype=torch.uint8, device=self.device)
         self.next_frames = torch.empty_like(self.frames)
         self.rows = torch.zeros(capacity, action_dim + 2, device=self.device)
-        self.generator = generator
-        self.size = 0
-        self.position = 0
 
     def add(self, state, action, reward: float, next_state, terminal: bool) -> None:
         a = self.action_dim
@@ -97,32 +135,17 @@ class FrameReplayBuffer:
         row[:a] = torch.as_tensor(action)
         row[a] = reward
         row[a + 1] = float(terminal)
-        self.position = (self.position + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
+        self.advance()
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         """(frames, actions, rewards, next frames, terminal flags) of ``batch_size`` random rows."""
-        index = torch.randint(0, self.size, (batch_size,), generator=self.generator, device=self.device)
+        index = self.draw(batch_size)
         rows, a = self.rows[index], self.action_dim
         return self.frames[index], rows[:, :a], rows[:, a], self.next_frames[index], rows[:, a + 1]
 
     def state_dict(self) -> dict:
-        """The filled rows; the frames zlib-compressed (mostly black: 100 000 of them take 16 MB, not
-        400, so a long run's checkpoint can travel to the next machine)."""
-        return {**{name: zlib.compress(getattr(self, name)[: self.size].cpu().numpy().tobytes(), 1)
-                   for name in ("frames", "next_frames")},
-                "frame_shape": tuple(self.frames.shape[1:]), "rows": self.rows[: self.size].cpu().clone(),
-                "size": self.size, "position": self.position}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.size, self.position = state["size"], state["position"]
-        for name in ("frames", "next_frames"):
-            saved = state[name]
-            if isinstance(saved, bytes):  # compressed (checkpoints written before were plain tensors)
-                saved = torch.from_numpy(np.frombuffer(zlib.decompress(saved), dtype=np.uint8).copy()).reshape(
-                    self.size, *state["frame_shape"])
-            getattr(self, name)[: self.size] = saved.to(self.device)
-        self.rows[: self.size] = state["rows"].to(self.device)
+        # frame_shape: read by the code before RingMemory, which reshaped the frames by it
+        return {**super().state_dict(), "frame_shape": tuple(self.frames.shape[1:])}
 
 
 class NStepReturns:
@@ -149,12 +172,15 @@ class NStepReturns:
         return rows
 
 
-class VectorReplayBuffer:
+class VectorReplayBuffer(RingMemory):
     """The vectorised learner's memory: ``num_envs`` arms' transitions in time-major rings
     (T, num_envs, ...), the n-step return of a drawn row summed when it is drawn (FastTD3, Parallel
     Q-Learning): G = Σ_{k<m} γ^k r_{t+k} over the m ≤ n steps before its episode ends, bootstrapped
     from the state after them with c = γ^m (0 where the episode terminated). Observations keep
-    their dtype (uint8 frames: a quarter of float32's memory)."""
+    their dtype (uint8 frames: a quarter of float32's memory). The ring's ``capacity`` counts vector
+    steps (``capacity`` transitions // ``num_envs``)."""
+
+    NAMES = ("observations", "next_observations", "actions", "rewards", "terminated", "ended")
 
     def __init__(self, capacity: int, num_envs: int, observation_shape: tuple[int, ...], observation_dtype: torch.dtype,
                  action_dim: int, n_step: int, gamma: float, device: torch.device | str = "cpu",
@@ -162,17 +188,15 @@ class VectorReplayBuffer:
         if capacity // num_envs <= n_step:
             raise ValueError(f"replay_size={capacity} holds {capacity // num_envs} steps of {num_envs} arms; "
                              f"expected more than n_step={n_step}")
-        self.steps, self.num_envs, self.n, self.gamma = capacity // num_envs, num_envs, n_step, gamma
-        self.device, self.generator = torch.device(device), generator
-        shape = (self.steps, num_envs)
+        super().__init__(capacity // num_envs, device, generator)
+        self.num_envs, self.n, self.gamma = num_envs, n_step, gamma
+        shape = (self.capacity, num_envs)
         self.observations = torch.empty(*shape, *observation_shape, dtype=observation_dtype, device=self.device)
         self.next_observations = torch.empty_like(self.observations)
         self.actions = torch.zeros(*shape, action_dim, device=self.device)
         self.rewards = torch.zeros(shape, device=self.device)
         self.terminated = torch.zeros(shape, device=self.device)
         self.ended = torch.zeros(shape, device=self.device)  # terminated or truncated
-        self.size = 0
-        self.position = 0
 
     def add(self, observations, actions, rewards, next_observations, terminated, truncated) -> None:
         """One vector step: each arm's s, a, r, the s' before any reset, and its flags."""
@@ -184,23 +208,22 @@ class VectorReplayBuffer:
         terminated = torch.as_tensor(terminated, device=self.device)
         self.terminated[t] = terminated.float()
         self.ended[t] = (terminated | torch.as_tensor(truncated, device=self.device)).float()
-        self.position = (t + 1) % self.steps
-        self.size = min(self.size + 1, self.steps)
+        self.advance()
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         """(s, a, G, s_b, c) of ``batch_size`` rows drawn uniformly from those with n steps after them."""
         if self.size <= self.n:
             raise ValueError(f"the memory holds {self.size} steps; sampling needs more than n_step={self.n}")
-        oldest = self.position if self.size == self.steps else 0
+        oldest = self.position if self.size == self.capacity else 0
         t = (oldest + torch.randint(0, self.size - self.n + 1, (batch_size,), generator=self.generator,
-                                    device=self.device)) % self.steps
+                                    device=self.device)) % self.capacity
         arm = torch.randint(0, self.num_envs, (batch_size,), generator=self.generator, device=self.device)
         returns = torch.zeros(batch_size, device=self.device)
         bootstrap = torch.zeros(batch_size, dtype=torch.long, device=self.device)
         continuation = torch.zeros(batch_size, device=self.device)
         open_, discount = torch.ones(batch_size, dtype=torch.bool, device=self.device), 1.0
         for k in range(self.n):
-            tk = (t + k) % self.steps
+            tk = (t + k) % self.capacity
             returns += open_ * discount * self.rewards[tk, arm]
             discount *= self.gamma
             closes = open_ & ((self.ended[tk, arm] > 0) | (k == self.n - 1))
@@ -210,21 +233,3 @@ class VectorReplayBuffer:
         return (self.observations[t, arm], self.actions[t, arm], returns, self.next_observations[bootstrap, arm],
                 continuation)
 
-    NAMES = ("observations", "next_observations", "actions", "rewards", "terminated", "ended")
-
-    def state_dict(self) -> dict:
-        """The filled steps (uint8 frames zlib-compressed, as :class:`FrameReplayBuffer`'s)."""
-        state: dict = {"size": self.size, "position": self.position}
-        for name in self.NAMES:
-            values = getattr(self, name)[: self.size].cpu()
-            state[name] = zlib.compress(values.numpy().tobytes(), 1) if values.dtype == torch.uint8 else values.clone()
-        return state
-
-    def load_state_dict(self, state: dict) -> None:
-        self.size, self.position = state["size"], state["position"]
-        for name in self.NAMES:
-            target, saved = getattr(self, name), state[name]
-            if isinstance(saved, bytes):
-                saved = torch.from_numpy(np.frombuffer(zlib.decompress(saved), dtype=np.uint8).copy()).reshape(
-                    self.size, *target.shape[1:])
-            target[: self.size] = saved.to(self.device)
