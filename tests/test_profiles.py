@@ -39,3 +39,23 @@ def test_device_resolution():
     assert resolve_device("auto").type in ("cpu", "cuda")
     with pytest.raises(ValueError, match="not a torch device"):
         resolve_device("gpu0")
+
+
+def test_set_reads_json_else_text_and_names_a_value_that_is_not_json_where_text_is_no_setting():
+    from reacher.profiles import parse_settings, profile_forms
+
+    quick = get_profile("quick")
+    assert parse_settings(["physical_runs=5", "unasked_core_hours=2.5", 'parallel_schedule="lockstep"',
+                           "parallel_schedule=processes", "device=cuda"], profile_forms(quick)) == {
+        "physical_runs": 5, "unasked_core_hours": 2.5, "parallel_schedule": "processes", "device": "cuda"}
+    with pytest.raises(ValueError, match=r"--set reference_episodes=many: 'many' is not JSON .*reference_episodes "
+                                         r"takes no text; expected JSON of type int, e.g. --set reference_episodes="):
+        parse_settings(["reference_episodes=many"], profile_forms(quick))
+    with pytest.raises(ValueError, match="expected NAME=VALUE"):
+        parse_settings(["reference_episodes"])
+
+
+def test_the_notebook_command_lines_json_forms_cover_every_parameter_that_takes_no_text():
+    from reacher.reporting.notebooks import NOT_TEXT, PARAMETER_FORMS
+
+    assert set(NOT_TEXT) == {"overrides"} | {name for name, (_, valid) in PARAMETER_FORMS.items() if not valid("x")}

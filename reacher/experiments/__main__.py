@@ -13,7 +13,7 @@ from reacher.experiments.runs import RunSpec, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 from reacher.learning.checkpoints import load_checkpoint
 from reacher.paths import memories_dir
-from reacher.profiles import get_profile, parse_settings
+from reacher.profiles import get_profile, parse_settings, profile_forms
 from reacher.representations import RandomActionMemory
 
 
@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> None:
     # a shell script's `cmd &` starts it with SIGINT ignored: `kill -INT` stops it as Ctrl-C does all the same
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        profile = get_profile(args.profile, **parse_settings(args.set))
+        profile = get_profile(args.profile)
+        profile = get_profile(args.profile, **parse_settings(args.set, profile_forms(profile)))
         run_experiments(args.names, profile, args.processes, args.force, args.device, backend=args.backend,
                         address=args.address, core_hours=math.inf)  # named: asked for
     except KeyboardInterrupt:

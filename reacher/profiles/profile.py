@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import json
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from typing import Any
 
 from reacher.profiles.hyperparameters import CHOICES, checked_replace
@@ -253,10 +254,11 @@ PROFILES: dict[str, Profile] = {name: Profile(name=name, **{field: values[i] for
                                 for i, name in enumerate(SCALES)}
 
 
-def parse_settings(items: list[str]) -> dict[str, Any]:
-    """``NAME=VALUE`` settings of a command line (``--set``) as a dict: each value read as JSON
+def parse_settings(items: list[str], not_text: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """``NAME=VALUE`` settings of a command line (``--set``, both CLIs') as a dict: each value read as JSON
     (``5``, ``2.5``, ``true``, ``[1, 2]``, ``"text"``), else kept as the text it is (``cuda``); the
-    field it sets checks its type. Raises ``ValueError`` for an item without ``=`` or a name."""
+    field it sets checks its type. ``ValueError`` for an item without ``=`` or a name, and for a
+    value that is not JSON where ``not_text`` (name → what it expects) says the setting takes no text."""
     settings: dict[str, Any] = {}
     for item in items:
         name, equals, value = item.partition("=")
@@ -264,9 +266,18 @@ def parse_settings(items: list[str]) -> dict[str, Any]:
             raise ValueError(f"--set {item!r}; expected NAME=VALUE, e.g. --set physical_runs=5")
         try:
             settings[name] = json.loads(value)
-        except json.JSONDecodeError:
+        except json.JSONDecodeError as error:
+            if not_text and name in not_text:
+                raise ValueError(f"--set {item}: {value!r} is not JSON ({error.msg}), and {name} takes no text; "
+                                 f"expected {not_text[name]}") from None
             settings[name] = value
     return settings
+
+
+def profile_forms(profile: Profile) -> dict[str, str]:
+    """What each of ``profile``'s settings that is not text expects, for :func:`parse_settings`."""
+    return {f.name: f"JSON of type {type(value).__name__}, e.g. --set {f.name}={json.dumps(value)}"
+            for f in fields(profile) if not isinstance(value := getattr(profile, f.name), str)}
 
 
 def get_profile(name: str, **overrides: Any) -> Profile:

@@ -36,6 +36,16 @@ PARAMETER_FORMS: dict[str, tuple[str, Any]] = {
 }
 """The notebook parameters besides ``profile`` and ``overrides``: the form each must have."""
 
+NOT_TEXT: dict[str, str] = {
+    "overrides": 'a JSON mapping of profile numbers such as \'{"reference_episodes": 100}\'',
+    "processes": "null (one per core) or a positive int",
+    "rerun": "true or false",
+    "remeasure": "true or false",
+    "learner_core_hours": "a non-negative number",
+}
+"""What ``--set`` expects, in JSON's words, of the parameters that take no text (every one of
+:data:`PARAMETER_FORMS` but ``device``): for them a value that is not JSON is an error."""
+
 
 class LocalKernelManager(AsyncKernelManager):
     """The kernel papermill starts, talking over local sockets (IPC) instead of TCP: it never leaves
@@ -243,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     import papermill
 
     try:
-        extra = parse_settings(args.set)
+        extra = parse_settings(args.set, NOT_TEXT)
         notebooks = [_find(n) for n in args.only] if args.only else notebook_paths()
     except ValueError as error:
         parser.error(str(error))  # the usage and the message, no traceback
