@@ -63,8 +63,8 @@ class ConvFront(nn.Module):
                  centred: bool = False) -> None:
         super().__init__()
         side, _, channels = frame_shape
-        self.net, maps = conv_stack(channels, side, layers)
-        self.features = math.prod(maps)
+        self.net, self.maps = conv_stack(channels, side, layers)
+        self.features = math.prod(self.maps)
         self.offset = 0.5 if centred else 0.0
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
@@ -90,8 +90,7 @@ class KeypointFront(ConvFront):
                  centred: bool = False, temperature: float = 1.0) -> None:
         super().__init__(frame_shape, layers, centred)
         self.net = self.net[:-1]  # the maps, not flattened
-        side, channels = self.features // layers[-1][0], layers[-1][0]
-        side = math.isqrt(side)
+        channels, side, _ = self.maps
         ys, xs = torch.meshgrid(torch.linspace(-1, 1, side), torch.linspace(-1, 1, side), indexing="ij")
         self.register_buffer("grid", torch.stack([xs.flatten(), ys.flatten()], dim=1))
         self.log_temperature = nn.Parameter(torch.tensor(math.log(temperature)))
