@@ -136,3 +136,43 @@ def test_the_runner_gives_a_lockstep_run_one_core_and_the_full_profile_uses_it()
         assert spec.config["hyperparameters"]["schedule"] == "lockstep" and spec.cores == 1, name
         assert spec.config["device"] == "cuda"  # one process can use a GPU; worker processes cannot
     assert run_specs("physical_async_ddpg", quick, device="cuda")[0].config["device"] == "cpu"
+
+
+@pytest.mark.parametrize("algorithm", VARIANTS)
+def test_the_parallel_variants_from_frames_share_one_encoder_trained_by_the_critic_and_replay_frames(
+        algorithm, tmp_path):
+    """Beyond the thesis, end to end: with ``encoder="shared"`` one conv front serves actor and
+    critic, the critic's loss alone trains it (the actor reads it detached: its optimiser holds
+    none of it), and per-worker replay keeps uint8 frames. A run cut at 150 steps and resumed is
+    the same run as one of 300 steps, its frame memories included."""
+    kwargs = dict(seed=2, workers=2, max_episode_steps=40, schedule="lockstep", progress=False, device="cpu",
+                  encoder="shared", worker_replay=500, trunk_features=16, centred_input=True, batch_size=8,
+                  conv_layers=((8, 4, 4), (8, 3, 2)))
+    env = "reacher/PixelPlanarReacher-v0"
+    train(algorithm, env, steps=150, checkpoint=tmp_path / "run.pt", **kwargs)
+    saved = load_checkpoint(tmp_path / "run.pt")
+    memory = saved["workers"]["workers"][0]["memory"]
+    assert memory["size"] > 0 and memory["frame_shape"] == (64, 64, 1)
+    resumed = train(algorithm, env, steps=300, checkpoint=tmp_path / "run.pt", **kwargs)
+    whole = train(algorithm, env, steps=300, **kwargs)
+    assert resumed.record[COLUMNS].equals(whole.record[COLUMNS])
+    assert_same_networks(resumed.actor, whole.actor)
+    assert_same_networks(resumed.critic, whole.critic)
+    # the front is one module, moved by the critic's updates from where it started
+    from reacher.learning.algorithms.workers import SharedNetworks
+    from reacher.registry import make_env
+
+    space = make_env(env).observation_space
+    hp = get_hyperparameters(**{k: v for k, v in kwargs.items() if k not in ("seed", "progress", "device")})
+    fresh = SharedNetworks(space, 2, hp, seed=2, processes=False)
+    assert fresh.actor.front is fresh.critic.front
+    front_ids = {id(p) for p in fresh.actor.front.parameters()}
+    assert not front_ids & {id(p) for group in fresh.actor_optimizer.param_groups for p in group["params"]}
+    assert front_ids <= {id(p) for group in fresh.critic_optimizer.param_groups for p in group["params"]}
+    trained = dict(whole.critic.named_parameters())
+    moved = [name for name, p in fresh.critic.named_parameters()
+             if name.startswith("front.") and not torch.equal(p, trained[name])]
+    assert moved
+    for name, p in whole.actor.named_parameters():
+        if name.startswith("front."):
+            torch.testing.assert_close(p, trained[name], rtol=0, atol=0)

@@ -222,26 +222,37 @@ class Actor(nn.Module):
     """μ(s): states (N, state_dim) → actions (N, action_dim), in [-1, 1] with ``output="tanh"``;
     with ``"linear"`` unbounded, and the environment clips them (keras-rl's Pendulum example);
     with ``"inverting"`` linear, its gradients bounded by :class:`InvertingGradients`.
-    With ``front`` (a :class:`ConvFront`) the states are frames, and ``state_dim`` is ignored."""
+    With ``front`` (a :class:`ConvFront`) the states are frames, and ``state_dim`` is ignored;
+    ``trunk_features`` puts a :class:`Trunk` behind it. With ``detach_front`` the front is the
+    critic's (beyond the thesis: one encoder, trained by the critic's loss only), and the actor reads
+    its features detached and does not train it (:meth:`trained_parameters`)."""
 
     def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300), output: str = "tanh",
-                 front: ConvFront | None = None) -> None:
+                 front: ConvFront | None = None, trunk_features: int = 0, detach_front: bool = False) -> None:
         super().__init__()
         if output not in CHOICES["actor_output"]:
             raise ValueError(f"actor output={output!r}; expected one of {CHOICES['actor_output']}")
         self.output_kind = output
-        self.front = front
+        self.front, self.detach_front = front, detach_front
+        self.trunk = Trunk(front.features if front is not None else state_dim, trunk_features)
         layers: list[nn.Module] = []
-        width = front.features if front is not None else state_dim
+        width = self.trunk.features
         for units in hidden:
             layers += [nn.Linear(width, units), nn.ReLU()]
             width = units
         self.body = nn.Sequential(*layers)
         self.output = _final_layer(width, action_dim)
 
+    def trained_parameters(self) -> list[nn.Parameter]:
+        """The parameters the actor's loss trains: all of them, the critic's shared front apart."""
+        shared = {id(p) for p in self.front.parameters()} if self.detach_front and self.front is not None else set()
+        return [p for p in self.parameters() if id(p) not in shared]
+
     def preactivation(self, state: torch.Tensor) -> torch.Tensor:
         """The output layer's values before its activation."""
-        return self.output(self.body(self.front(state) if self.front is not None else state))
+        if self.front is not None:
+            state = self.front(state).detach() if self.detach_front else self.front(state)
+        return self.output(self.body(self.trunk(state)))
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
         action = self.preactivation(state)
@@ -252,22 +263,24 @@ class Actor(nn.Module):
 
 class Critic(nn.Module):
     """Q(s, a): the action joins after the first hidden layer. ``output`` is the final layer,
-    whose weights carry the thesis' L2 penalty."""
+    whose weights carry the thesis' L2 penalty. With ``front`` the states are frames (behind it a
+    :class:`Trunk` of ``trunk_features``)."""
 
     def __init__(self, state_dim: int, action_dim: int, hidden: Sequence[int] = (400, 300),
-                 front: ConvFront | None = None) -> None:
+                 front: ConvFront | None = None, trunk_features: int = 0) -> None:
         super().__init__()
         if len(hidden) != 2:
             raise ValueError(f"critic hidden={tuple(hidden)}; expected two sizes (state layer, joint layer)")
         self.front = front
-        self.state_layer = nn.Linear(front.features if front is not None else state_dim, hidden[0])
+        self.trunk = Trunk(front.features if front is not None else state_dim, trunk_features)
+        self.state_layer = nn.Linear(self.trunk.features, hidden[0])
         self.joint_layer = nn.Linear(hidden[0] + action_dim, hidden[1])
         self.output = _final_layer(hidden[1], 1)
 
     def forward(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         if self.front is not None:
             state = self.front(state)
-        hidden = torch.relu(self.state_layer(state))
+        hidden = torch.relu(self.state_layer(self.trunk(state)))
         hidden = torch.relu(self.joint_layer(torch.cat([hidden, action], dim=-1)))
         return self.output(hidden).squeeze(-1)
 
@@ -310,8 +323,12 @@ def actor_and_critic(observation_space: spaces.Space, action_dim: int, hp: Hyper
     state input of both)."""
     if is_frame_space(observation_space):
         shape = observation_space.shape
-        return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, front=conv_front(shape, hp)),
-                Critic(0, action_dim, hp.critic_hidden, front=conv_front(shape, hp)))
+        if hp.encoder == "shared":  # one front, trained by the critic; the actor reads it detached
+            front = conv_front(shape, hp)
+            return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, front, hp.trunk_features, detach_front=True),
+                    Critic(0, action_dim, hp.critic_hidden, front, hp.trunk_features))
+        return (Actor(0, action_dim, hp.actor_hidden, hp.actor_output, conv_front(shape, hp), hp.trunk_features),
+                Critic(0, action_dim, hp.critic_hidden, conv_front(shape, hp), hp.trunk_features))
     if not (isinstance(observation_space, spaces.Box) and len(observation_space.shape) == 1):
         raise ValueError(f"observation space {observation_space}: expected state vectors (a 1-d Box) or uint8 frames "
                          f"(a Box of shape (H, W, C))")

@@ -91,24 +91,27 @@ class ReplayBuffer(RingMemory):
         return batch[:, :s], batch[:, s:s + a], batch[:, s + a], batch[:, s + a + 1:2 * s + a + 1], batch[:, -1]
 
 
-class ReturnReplayBuffer(ReplayBuffer):
+class ReturnTargets:
     """A parallel worker's own memory (``Hyperparameters.worker_replay``): rows (s_i, a_i, G_i, s_b, c_i)
     whose target, computed when the row is drawn, is G_i + c_i Q⁻(s_b, μ⁻(s_b)). For the distributed
     variant's one-step targets G_i = r_{i+1}, s_b = s_{i+1} and c_i = γ; for the asynchronous
     variant's n-step returns G_i sums the discounted rewards up to the bootstrap state s_b = s_t
-    and c_i = γ^(t−i). c_i = 0 where s_b is terminal. (:class:`ReplayBuffer`'s last column
-    holds c_i instead of the terminal flag.)"""
+    and c_i = γ^(t−i). c_i = 0 where s_b is terminal. (The memory's terminal column holds c_i.)"""
 
     def add(self, state, action, discounted_rewards: float, bootstrap_state, continuation: float) -> None:
-        super().add(state, action, discounted_rewards, bootstrap_state, continuation)  # type: ignore[arg-type]
+        super().add(state, action, discounted_rewards, bootstrap_state, continuation)  # type: ignore[misc]
 
     def sample_targets(self, batch_size: int, actor_target: torch.nn.Module,
                        critic_target: torch.nn.Module) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(states, actions, targets G + c Q⁻(s_b, μ⁻(s_b))) of ``batch_size`` random rows."""
-        states, actions, rewards, bootstrap_states, continuations = self.sample(batch_size)
+        states, actions, rewards, bootstrap_states, continuations = self.sample(batch_size)  # type: ignore[attr-defined]
         with torch.no_grad():
             targets = rewards + continuations * critic_target(bootstrap_states, actor_target(bootstrap_states))
         return states, actions, targets
+
+
+class ReturnReplayBuffer(ReturnTargets, ReplayBuffer):
+    """:class:`ReturnTargets` on state vectors, in :class:`ReplayBuffer`'s rows."""
 
 
 class FrameReplayBuffer(RingMemory):
@@ -233,3 +236,7 @@ class VectorReplayBuffer(RingMemory):
         return (self.observations[t, arm], self.actions[t, arm], returns, self.next_observations[bootstrap, arm],
                 continuation)
 
+
+class FrameReturnReplayBuffer(ReturnTargets, FrameReplayBuffer):
+    """:class:`ReturnTargets` on frames (beyond the thesis: per-worker replay end to end), s_i and s_b
+    kept as uint8 frames."""

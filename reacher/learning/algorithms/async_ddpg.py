@@ -43,8 +43,9 @@ def accumulate_gradients(actor: Actor, critic: Critic, states: torch.Tensor, act
     critic_loss = ((returns - critic(states, actions)) ** 2).sum() + hp.critic_l2 * critic.output.weight.pow(2).sum()
     critic_loss.backward()
     # only θ'_μ's gradients: the actor's loss must not move the critic (and skipping θ'_Q is cheaper)
-    actor_gradients = torch.autograd.grad(-critic(states, actor(states)).sum(), list(actor.parameters()))
-    for parameter, gradient in zip(actor.parameters(), actor_gradients):
+    trained = actor.trained_parameters()  # a front shared with the critic is the critic's to train
+    actor_gradients = torch.autograd.grad(-critic(states, actor(states)).sum(), trained)
+    for parameter, gradient in zip(trained, actor_gradients, strict=True):
         parameter.grad = gradient
 
 

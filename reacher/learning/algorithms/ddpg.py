@@ -75,7 +75,8 @@ class DDPG:
         actor, critic = actor_and_critic(observation_space, action_dim, hp)  # conv fronts where it observes frames
         self.actor, self.critic = actor.to(self.device), critic.to(self.device)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
+        self.actor_optimizer = torch.optim.Adam(self.actor.trained_parameters(), lr=hp.actor_learning_rate,
+                                                fused=True)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.memory = FrameReplayBuffer(hp.replay_size, observation_space.shape, action_dim, self.device,

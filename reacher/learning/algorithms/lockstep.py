@@ -39,7 +39,8 @@ from tqdm.auto import tqdm
 from reacher.learning.checkpoints import check_resumable, load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
-from reacher.learning.replay import ReturnReplayBuffer
+from reacher.learning.networks import is_frame_space
+from reacher.learning.replay import FrameReturnReplayBuffer, ReturnReplayBuffer, ReturnTargets
 from reacher.profiles import Hyperparameters
 from reacher.registry import make_vec_env, register_environments
 
@@ -69,7 +70,7 @@ class Worker:
     episode_return: float = 0.0
     buffer: list = field(default_factory=list)
     copies: tuple[nn.Module, nn.Module] | None = None
-    memory: ReturnReplayBuffer | None = None
+    memory: ReturnTargets | None = None
     # this turn's transition (s_t, a_t, r_{t+1}, s_{t+1}); ``target`` is R_t where the variant stores it
     state: Any = None
     stored: Any = None
@@ -126,12 +127,11 @@ class LockstepWorkers:
                 worker.copies = (copy.deepcopy(copies_of.actor), copy.deepcopy(copies_of.critic))
         if hp.worker_replay:
             space = self.env.single_observation_space
-            if len(space.shape) != 1:
-                raise ValueError(f"worker_replay={hp.worker_replay} keeps state vectors; the observations of "
-                                 f"{env_id!r} are of shape {space.shape} (use worker_replay=0 on frames)")
             for worker in self.workers:
                 generator = torch.Generator(device=device).manual_seed(seed * 1000 + worker.rank)
-                worker.memory = ReturnReplayBuffer(hp.worker_replay, space.shape[0], action_dim, device, generator)
+                worker.memory = (FrameReturnReplayBuffer(hp.worker_replay, space.shape, action_dim, device, generator)
+                                 if is_frame_space(space) else
+                                 ReturnReplayBuffer(hp.worker_replay, space.shape[0], action_dim, device, generator))
         self.T, self.updates, self.total_steps = 0, 0, 0
         self.round: Round | None = None
         self.records: list[Episode] = []

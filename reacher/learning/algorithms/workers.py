@@ -68,10 +68,11 @@ class SharedNetworks:
         if processes:
             for network in (self.actor, self.critic, self.actor_target, self.critic_target):
                 network.share_memory()
-            self.actor_optimizer = SharedAdam(self.actor.parameters(), hp.actor_learning_rate)
+            self.actor_optimizer = SharedAdam(self.actor.trained_parameters(), hp.actor_learning_rate)
             self.critic_optimizer = SharedAdam(self.critic.parameters(), hp.critic_learning_rate)
         else:
-            self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=hp.actor_learning_rate, fused=True)
+            self.actor_optimizer = torch.optim.Adam(self.actor.trained_parameters(), lr=hp.actor_learning_rate,
+                                                    fused=True)
             self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_learning_rate, fused=True)
 
     def state_dict(self) -> dict[str, Any]:
