@@ -170,6 +170,22 @@ PIXEL_BEYOND = "6.3, beyond the thesis"
 EXPERIMENTS["endtoend_shared_encoder_ddpg"] = Experiment(
     "endtoend_shared_encoder_ddpg", "end-to-end shared-encoder DDPG", "shared_encoder_ddpg", PIXELS, PIXEL_BEYOND,
     hyperparameters=tuple(PIXEL_LEARNER.items()), budget="pixel_learner")
+SHARED_ENDTOEND: dict[str, str] = {
+    "async_ddpg": "end-to-end asynchronous DDPG, shared encoder and replay",
+    "distributed_ddpg": "end-to-end distributed DDPG, shared encoder and replay",
+}
+"""The thesis' end-to-end parallel variants with what the corner probe found (``endtoend_shared_<method>``):
+lockstep, one conv front shared by actor and critic and trained by the critic's loss (the actor on
+its features detached), centred frames, a Linear → 50 + LayerNorm + tanh trunk per head, and
+per-worker replay of uint8 frames (10 000 transitions each: 16 workers' frames take 1.3 GB); at
+the listings' end-to-end budget, beside their rows (``endtoend_<method>``, which stay as they are):
+at smoke a run of 2 500 steps took 185–246 s on a busy core, so the pixel learner's 500 000 would
+take core-days."""
+for _method, _label in SHARED_ENDTOEND.items():
+    EXPERIMENTS[f"endtoend_shared_{_method}"] = Experiment(
+        f"endtoend_shared_{_method}", _label, _method, PIXELS, PIXEL_BEYOND, budget="endtoend",
+        hyperparameters=(("schedule", "lockstep"), ("encoder", "shared"), ("centred_input", True),
+                         ("trunk_features", 50), ("worker_replay", 10_000)))
 EXPERIMENTS["endtoend_vectorised_ddpg"] = Experiment(
     "endtoend_vectorised_ddpg", "end-to-end vectorised DDPG (32 arms, keypoint encoder)", "vectorised_ddpg", PIXELS,
     PIXEL_BEYOND, hyperparameters=tuple(VECTOR_PIXEL_LEARNER.items()), budget="pixel_vector")
