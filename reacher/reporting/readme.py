@@ -10,6 +10,7 @@ the tables do not hold. ::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -35,9 +36,22 @@ def _physical_rows(table: Path) -> list[str]:
     return lines
 
 
+def reproduce_sentence(measured: dict) -> str:
+    """What ``bench/bench_reproduce.py`` measured: a fresh clone's ``python3 dev.py reproduce``."""
+    seconds, changed = measured["seconds"], measured["git_status_after"]
+    return (f"A fresh clone's `python3 dev.py reproduce` (`bench/bench_reproduce.py`, commit "
+            f"{measured['commit'][:7]}, {measured['machine']['cpu_count']} cores): {seconds['total'] / 60:.1f} min, "
+            f"of which setup {seconds['setup'] / 60:.1f} min; load average {measured['load_average_before']:.2f} "
+            f"before it and at most {measured['load_average_most']:.2f} during it (its own work included); "
+            + ("`git status` clean after it." if not changed else
+               f"{len(changed)} files changed after it: {', '.join(line[3:] for line in changed[:5])}"
+               + (" …" if len(changed) > 5 else "") + "."))
+
+
 def results_block(root: Path | None = None) -> str:
     """The block's Markdown, from ``results/full/tables/experimentsPhysicalStates.csv``, the quick
-    end-to-end table and the time-to-reach benchmark, each named with its file."""
+    end-to-end table, the fresh clone's reproduce time and the time-to-reach benchmark, each named
+    with its file."""
     root = root or paths.ROOT
     lines = [BEGIN, ""]
     full = root / "results" / "full" / "tables" / "experimentsPhysicalStates.csv"
@@ -55,6 +69,9 @@ def results_block(root: Path | None = None) -> str:
         lines += [f"End to end from pixels at quick "
                   f"([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
                   f"{corners} of {len(frame)} rows have runs acting as a corner's constant action.", ""]
+    reproduce = root / "results" / "quick" / "reproduce_time.json"
+    if reproduce.exists():
+        lines += [reproduce_sentence(json.loads(reproduce.read_text())), ""]
     benchmark = load_time_to_reach(root / "results" / "quick" / "time_to_reach.json")
     if benchmark is not None:
         reach = time_to_reach_table(benchmark)
