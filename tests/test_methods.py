@@ -63,3 +63,14 @@ def test_a_method_of_ones_own_runs_end_to_end_as_an_entry_of_the_registry(tmp_pa
     assert json.loads(specs[1].path().read_text())["key"] == specs[1].key and path == str(specs[1].path())
     with pytest.raises(ValueError, match=r"unknown method 'no_such_method'; expected one of \['ddpg'"):
         run_specs(Experiment("toy_unknown", "unknown", "no_such_method"), SMOKE)
+
+
+def test_every_experiments_section_has_the_notebook_that_shows_it():
+    """The protocol-cost tables name each row's notebook from its section; a section left out of
+    the map once fell back silently to notebook 04 (6.3's pixel learner and its ablation)."""
+    from reacher.experiments import EXPERIMENTS
+    from reacher.experiments.cost import SECTION_NOTEBOOKS
+
+    assert {e.thesis_section for e in EXPERIMENTS.values()} <= set(SECTION_NOTEBOOKS)
+    assert SECTION_NOTEBOOKS["6.3, beyond the thesis"] == SECTION_NOTEBOOKS["6.3, ablation"] == "06"
+    assert SECTION_NOTEBOOKS["6.2, beyond the thesis"] == "05"

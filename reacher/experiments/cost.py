@@ -14,7 +14,9 @@ from reacher.profiles import Profile, as_profile
 
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
                                      "6.1, schedules": "04", "6.1, beyond the thesis": "04",
-                                     "6.2, pretraining": "05", "6.2": "05", "6.3, pretraining": "06", "6.3": "06"}
+                                     "6.2, pretraining": "05", "6.2": "05", "6.2, beyond the thesis": "05",
+                                     "6.3, pretraining": "06", "6.3": "06", "6.3, beyond the thesis": "06",
+                                     "6.3, ablation": "06"}
 """The notebook that shows each thesis section's experiments."""
 
 
@@ -70,7 +72,7 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
             other = float(np.nanmean(cores * besides * scale)) if np.isfinite(besides).any() else 0.0
             if np.isnan(besides).any():
                 note += f", {int(np.isnan(besides).sum())} resumed: tests not timed"
-        rows.append({"notebook": SECTION_NOTEBOOKS.get(declared.thesis_section, "04"), "experiment": name,
+        rows.append({"notebook": SECTION_NOTEBOOKS[declared.thesis_section], "experiment": name,
                      "measured on": f"{source} ({len(records)} runs{note})" if records else "not measured",
                      "runs": len(specs), "unit": unit, "units per run": target_units,
                      "core-s per unit": per_unit, "core-s per run besides": other,
