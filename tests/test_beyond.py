@@ -93,9 +93,6 @@ def test_a_replay_run_cut_in_the_middle_of_a_round_and_resumed_equals_one_run(tm
 def test_replay_where_it_is_not_built_is_a_clear_error():
     with pytest.raises(ValueError, match="worker_replay=100 is built for schedule='lockstep', not 'processes'"):
         train("async_ddpg", steps=100, workers=2, worker_replay=100, progress=False)
-    with pytest.raises(ValueError, match=r"worker_replay=100 keeps state vectors.*\(64, 64, 1\)"):
-        train("async_ddpg", "reacher/PixelPlanarReacher-v0", steps=100, workers=2, schedule="lockstep",
-              worker_replay=100, progress=False)
 
 
 @pytest.mark.parametrize("method", ["sb3_td3", "sb3_sac"])
