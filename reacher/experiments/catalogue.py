@@ -178,9 +178,7 @@ SHARED_ENDTOEND: dict[str, str] = {
 lockstep, one conv front shared by actor and critic and trained by the critic's loss (the actor on
 its features detached), centred frames, a Linear → 50 + LayerNorm + tanh trunk per head, and
 per-worker replay of uint8 frames (10 000 transitions each: 16 workers' frames take 1.3 GB); at
-the listings' end-to-end budget, beside their rows (``endtoend_<method>``, which stay as they are):
-at smoke a run of 2 500 steps took 185–246 s on a busy core, so the pixel learner's 500 000 would
-take core-days."""
+the listings' end-to-end budget, beside their rows (``endtoend_<method>``, which stay as they are)."""
 for _method, _label in SHARED_ENDTOEND.items():
     EXPERIMENTS[f"endtoend_shared_{_method}"] = Experiment(
         f"endtoend_shared_{_method}", _label, _method, PIXELS, PIXEL_BEYOND, budget="endtoend",

@@ -68,9 +68,13 @@ class StateModelVecObservation(gym.vector.VectorWrapper):
 
     def step(self, actions: Any) -> tuple[np.ndarray, Any, Any, Any, dict]:
         observations, rewards, terminated, truncated, info = self.env.step(actions)
-        if "final_obs" in info:
-            info = {**info, "final_obs": self.observations(info["final_obs"])}
-        return self.observations(observations), rewards, terminated, truncated, info
+        codes = self.observations(observations)
+        if "final_obs" in info:  # only the ended rows were reset: the others' last frames are their observations
+            ended = np.asarray(info["_final_obs"], dtype=bool)
+            final = codes.copy()
+            final[ended] = self.observations(info["final_obs"][ended])
+            info = {**info, "final_obs": final}
+        return codes, rewards, terminated, truncated, info
 
     def state_dict(self) -> dict[str, Any]:
         return self.env.state_dict()
