@@ -127,7 +127,8 @@ def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, o
     """A run whose protocol keeps a learning curve, killed after one point was tested and resumed from
     a checkpoint past that point (as a run carried across machines is), records that point as it was
     tested, not again on the later actor its checkpoint holds; its record holds the diagnostics on
-    frames at every point, and its progress files are gone."""
+    frames at every point, and its progress files are gone. A checkpoint past a point that was never
+    tested (its curve file lost) leaves that point out instead of testing the later actor as it."""
     changes = {"pixel_ablation_steps": 2600, "curve_points": 2, "test_episodes": 4}
     arguments = ["pixel_ablation_full", "--profile", "smoke", "--processes", "1",
                  *(f"--set={name}={value}" for name, value in changes.items())]
@@ -154,8 +155,13 @@ def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, o
               checkpoint=spec.checkpoint(), **config["hyperparameters"])
         resumed = run_experiments("pixel_ablation_full", smoke, processes=1, progress=False)["pixel_ablation_full"][0]
         assert not any(path.exists() for path in spec.progress_files())
+        spec.path().unlink()  # the same run again, from a checkpoint past its point and no curve file
+        train(config["method"], config["env_id"], steps=2400, seed=spec.seed, device="cpu", progress=False,
+              checkpoint=spec.checkpoint(), **config["hyperparameters"])
+        carried = run_experiments("pixel_ablation_full", smoke, processes=1, progress=False)["pixel_ablation_full"][0]
     finally:
         del os.environ["REACHER_OUTPUT"]
+    assert carried["diagnostics"]["curve"] == [] and carried["diagnostics"]["final"]["step"] == 2600
     straight = json.loads(next((straight_dir / "results" / "smoke" / "pixel_ablation_full").glob("*.json")).read_text())
     point, = straight["diagnostics"]["curve"]
     assert point["step"] == 1300 and len(point["episode_steps"]) == config["curve_episodes"]

@@ -72,12 +72,12 @@ def test_the_keypoint_encoder_finds_a_bright_dot_where_it_is():
     assert hp.conv_output == "keypoints"
 
 
-REDRAWING = {**VECTOR_PIXEL_LEARNER, "reconstruction_weight": 100.0, "keypoint_temperature": 0.05}
-"""The pixel learner with the spatial autoencoder's loss and a sharp starting softmax (both options on)."""
+PLAIN = {**VECTOR_PIXEL_LEARNER, "reconstruction_weight": 0.0, "trunk_features": 50}
+"""The pixel learner without the spatial autoencoder's loss (no decoder), with a trunk."""
 
 
 @pytest.mark.parametrize("env_id, values", [(STATES, VECTOR_LEARNER), (PIXELS, VECTOR_PIXEL_LEARNER),
-                                            (PIXELS, REDRAWING)], ids=["states", "pixels", "pixels-redrawing"])
+                                            (PIXELS, PLAIN)], ids=["states", "pixels", "pixels-plain"])
 def test_the_vectorised_learner_resumes_exactly(tmp_path, one_thread, env_id, values):
     """A run stopped between vector steps goes on exactly as one that did not stop: the arms and
     their generators, the replay rings, the networks (the frame decoder too), the optimisers and

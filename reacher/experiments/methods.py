@@ -405,8 +405,11 @@ def train_and_diagnose(spec: Any, env_kwargs: dict | None = None) -> tuple[Any, 
     points = config.get("curve_points", 0)
     progress = spec.curve_progress()
     curve = json.loads(progress.read_text()) if progress.exists() else []
+    # a checkpoint already past a point (its curve file lost, or carried from another machine) no longer
+    # holds that point's actor: the point is left out, not filled with a later actor's test
+    resumed_at = (load_checkpoint(checkpoint) or {}).get("step", 0) if points else 0
     for step in [config["steps"] * (i + 1) // points for i in range(points - 1)] if points else []:
-        if step <= early_steps or step in {point["step"] for point in curve}:
+        if step <= early_steps or step in {point["step"] for point in curve} or step < resumed_at:
             continue
         stage = train(config["method"], config["env_id"], steps=step, checkpoint=checkpoint, **kwargs)
         test = evaluate_policy(ActorPolicy(stage.actor), config["env_id"], episodes=config["curve_episodes"],

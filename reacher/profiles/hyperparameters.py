@@ -328,10 +328,16 @@ VECTOR_LEARNER: dict[str, Any] = {
 VECTOR_PIXEL_LEARNER: dict[str, Any] = {
     **{name: value for name, value in VECTOR_LEARNER.items() if name != "angle_input"},  # frames have no angles
     # from frames: one encoder shared and trained by the critic (the pixel learner's), ending in keypoints
-    "encoder": "shared", "centred_input": True, "trunk_features": 50,
-    "conv_layers": ((16, 4, 4), (16, 3, 1)), "conv_output": "keypoints",
+    # read by the heads as they are (seed 0 at 150 000 steps, 4×4 patches at stride 4: without the trunk and
+    # at lr 1e-3 33 % success / 689 mean steps, with it at 3e-4 30 % / 736)
+    "encoder": "shared", "centred_input": True, "trunk_features": 0,
+    # overlapping 4×4 patches at stride 2, then 3×3 at stride 2 (16×16 maps), softmax starting sharp:
+    # with the spatial autoencoder's loss, seed 0 at 150 000 steps: 47 % / 558, against 39 % / 653 with
+    # 4×4 patches at stride 4 and a softmax starting at 1; its supervised ceiling 0.076 / 0.017 against 0.141 / 0.116
+    "conv_layers": ((16, 4, 2), (16, 3, 2)), "conv_output": "keypoints", "keypoint_temperature": 0.05,
+    "reconstruction_weight": 100.0,
     # a keypoint update costs ~25 ms at batch 128 and three times that at 256 (the softmax over the maps)
-    "batch_size": 128, "actor_learning_rate": 3e-4, "critic_learning_rate": 3e-4,
+    "batch_size": 128,
 }
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
@@ -352,8 +358,11 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "angle_input": "ours: cos and sin of each angle (measured, seeds 0 and 1: 448 000 steps to reach against 896 000 "
                    "and 736 000 raw)",
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
-    "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "DrQ-v2 (50)",
-    "conv_layers": "ours: 4×4 patches at stride 4 (the pixel learner's), then 3×3 at stride 1: 17×17 maps",
+    "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "measured here: none (0) against DrQ-v2's 50",
+    "conv_layers": "measured here (bench/bench_encoder_localisation.py and seed 0 at 150 000 steps): overlapping 4×4 "
+                   "patches at stride 2, then 3×3 at stride 2: 16×16 maps",
+    "keypoint_temperature": "measured here (bench/bench_encoder_localisation.py): 0.05 against 1",
+    "reconstruction_weight": "Finn et al. 2016's spatial autoencoder; 100 measured here against 0 and 20 (seed 0)",
     "conv_output": "Levine et al. 2016 (spatial soft-argmax: positions for a reaching task)",
 }
 """Where each of :data:`VECTOR_LEARNER`'s and :data:`VECTOR_PIXEL_LEARNER`'s values comes from."""
