@@ -6,7 +6,7 @@
 import argparse
 import os
 
-from reacher.reporting.benchmarks import dart_throughput
+from reacher.experiments.benchmarks import dart_throughput
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

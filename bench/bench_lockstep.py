@@ -13,7 +13,7 @@ import os
 
 import torch
 
-from reacher.reporting.benchmarks import schedule_throughput
+from reacher.experiments.benchmarks import schedule_throughput
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

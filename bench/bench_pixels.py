@@ -8,7 +8,7 @@ import argparse
 
 import torch
 
-from reacher.reporting.benchmarks import pixel_training_throughput
+from reacher.experiments.benchmarks import pixel_training_throughput
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

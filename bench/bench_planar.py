@@ -10,7 +10,7 @@ import os
 
 import torch
 
-from reacher.reporting.benchmarks import planar_speedups, planar_throughput
+from reacher.experiments.benchmarks import planar_speedups, planar_throughput
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from reacher.reporting.benchmarks import encoded_training_throughput
+from reacher.experiments.benchmarks import encoded_training_throughput
 from reacher.profiles import StateModelConfig
 from reacher.representations import MODEL_KINDS, build_state_model, save_state_model
 

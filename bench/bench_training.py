@@ -13,7 +13,7 @@ import os
 import pandas as pd
 import torch
 
-from reacher.reporting.benchmarks import parallel_training_rate, training_throughput
+from reacher.experiments.benchmarks import parallel_training_rate, training_throughput
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -295,11 +295,15 @@ def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and
         tmp_path, monkeypatch):
     """``records_or_quick`` at full, where one of two experiments has full runs and the other none
     (hours each, beyond what a notebook starts unasked): both come from the quick profile, which it
-    returns, and no record is written; where every experiment has its runs, the profile's own."""
+    returns, and no record is written; its section says so in a banner and saves no table. Where
+    every experiment has its runs, the profile's own, no banner, and its tables are saved."""
     import shutil
 
+    import pandas as pd
+
+    from reacher.experiments import records_or_quick
     from reacher.profiles import get_profile
-    from reacher.reporting.notebooks import records_or_quick
+    from reacher.reporting.tables import save_table
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
     for profile, name in (("quick", "physical_ddpg"), ("quick", "physical_async_ddpg"), ("full", "physical_ddpg")):
@@ -307,14 +311,22 @@ def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and
                         ignore=shutil.ignore_patterns("checkpoints"))
     before = sorted(tmp_path.glob("results/*/*/*.json"))
     full = get_profile("full")
-    records, shown = records_or_quick(["physical_ddpg", "physical_async_ddpg"], full, progress=False)
+    section = records_or_quick(["physical_ddpg", "physical_async_ddpg"], full, progress=False)
+    records, shown = section.records, section.profile
     assert shown.name == "quick" and sorted(tmp_path.glob("results/*/*/*.json")) == before
+    # quick's numbers are shown under a banner that says so, and never saved as full's
+    assert not section.saves and "`full`" in section.banner("this table is") and "`quick`" in section.banner("x")
+    assert save_table(pd.DataFrame({"a": [1]}), "sectionTable", section) is None
+    assert not list(tmp_path.glob("results/*/tables/sectionTable.*"))
     assert {name: {r["profile"] for r in runs} for name, runs in records.items()} == {
         "physical_ddpg": {"quick"}, "physical_async_ddpg": {"quick"}}
     assert len(records["physical_async_ddpg"]) == len(
         list((tmp_path / "results/quick/physical_async_ddpg").glob("*.json")))
-    records, shown = records_or_quick(["physical_ddpg"], full, progress=False)
-    assert shown is full and {r["profile"] for r in records["physical_ddpg"]} == {"full"}
+    section = records_or_quick(["physical_ddpg"], full, progress=False)
+    assert section.profile is full and {r["profile"] for r in section["physical_ddpg"]} == {"full"}
+    assert section.saves and section.banner("this table is") == ""
+    saved = save_table(pd.DataFrame({"a": [1]}), "sectionTable", section)
+    assert saved == tmp_path / "results/full/tables/sectionTable.csv"
 
 
 def test_a_section_without_runs_it_may_not_compute_names_them(tmp_path, monkeypatch):
@@ -323,8 +335,8 @@ def test_a_section_without_runs_it_may_not_compute_names_them(tmp_path, monkeypa
     an error that names it and how to compute it, instead of handing the section an empty list."""
     import shutil
 
+    from reacher.experiments import records_or_quick
     from reacher.profiles import get_profile
-    from reacher.reporting.notebooks import records_or_quick
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path))
     shutil.copytree(paths.ROOT / "results" / "quick" / "physical_ddpg",
@@ -395,6 +407,12 @@ def check_pixel_tables(tables):
         assert errors.loc[model, [error, yardstick]].notna().all(), model
     assert errors.loc["variational autoencoder", ["KL per frame", "active code units"]].notna().all()
     endtoend = pd.read_csv(tables / "experimentsEndToEnd.csv").set_index("experiment").drop(references)
+    from reacher.experiments import SHARED_ENDTOEND
+
+    # the parallel variants with the probe's fixes cost hours even at smoke: their rows say they have no runs yet
+    shared = endtoend.loc[list(SHARED_ENDTOEND.values())]
+    assert (shared["n"] == 0).all() and (shared["verdict"] == "no runs yet").all()
+    endtoend = endtoend.drop(shared.index)
     assert len(endtoend) == 4 and (endtoend["n"] == smoke.endtoend_runs).all()
     assert endtoend.loc["end-to-end asynchronous DDPG", "thesis mean"] == 87
     assert (endtoend.loc["end-to-end asynchronous DDPG", "thesis protocol"]

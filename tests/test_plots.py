@@ -1,6 +1,6 @@
 """What the figures draw (issue 44's review): cells on their grid, the search's winner marked, the
 reference levels, no empty panels, n and the profile named (reacher/reporting/plots.py, and the
-figures of reacher/reporting/environments.py and benchmarks.py)."""
+figures of reacher/reporting/environments.py and plots.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from reacher.reporting import plots  # noqa: E402
-from reacher.reporting.benchmarks import parallel_throughput_figure  # noqa: E402
+from reacher.reporting.plots import parallel_throughput_figure  # noqa: E402
 from reacher.reporting.environments import constant_action_grid, grid_winner  # noqa: E402
 
 

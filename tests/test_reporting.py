@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from reacher.reporting.environments import renderer_agreement
+from reacher.experiments.environment_checks import renderer_agreement
 from reacher.reporting.tables import wall_time_table
 
 

@@ -24,7 +24,7 @@ lost machine) and started again resumes the runs it was in and reruns nothing fi
 
 from reacher.experiments.catalogue import (
     ABLATION_BASE, ABLATION_BASELINE_CELLS, ABLATION_CELLS, DART, ENCODED, ENDTOEND, EXPERIMENTS, MUJOCO,
-    PIXEL_ABLATION, PIXEL_MODELS, PIXELS, PLANAR, STATE_MODELS, Experiment,
+    PIXEL_ABLATION, PIXEL_MODELS, PIXELS, PLANAR, SHARED_ENDTOEND, STATE_MODELS, Experiment,
 )
 from reacher.experiments.cost import SECTION_NOTEBOOKS, protocol_cost
 from reacher.experiments.execution import execute_run, provenance
@@ -32,9 +32,11 @@ from reacher.experiments.methods import METHODS, Method, evaluation_seed
 from reacher.experiments.records import learning_records, load_records, scores_table, trained_state_model
 from reacher.experiments.runs import RunSpec, experiment, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
+from reacher.experiments.sections import Section, records_or_quick
 
 __all__ = ["ABLATION_BASE", "ABLATION_BASELINE_CELLS", "ABLATION_CELLS", "BACKENDS", "DART", "ENCODED", "ENDTOEND",
            "EXPERIMENTS", "METHODS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR",
-           "SECTION_NOTEBOOKS", "STATE_MODELS", "Experiment", "ExperimentError", "Method", "RunSpec", "evaluation_seed",
-           "execute_run", "experiment", "learning_records", "load_records", "protocol_cost", "provenance",
-           "run_experiments", "run_specs", "scores_table", "trained_state_model"]
+           "SECTION_NOTEBOOKS", "SHARED_ENDTOEND", "STATE_MODELS", "Experiment", "ExperimentError", "Method",
+           "RunSpec", "Section", "evaluation_seed", "execute_run", "experiment", "learning_records", "load_records",
+           "protocol_cost", "provenance", "records_or_quick", "run_experiments", "run_specs", "scores_table",
+           "trained_state_model"]

@@ -108,35 +108,6 @@ def notebook_profile(profile: Any, overrides: Any = None, **parameters: Any) -> 
     return get_profile(profile, **overrides)
 
 
-def records_or_quick(names: list[str], profile: Profile, **run_arguments: Any) -> tuple[dict[str, list[dict]], Profile]:
-    """The records of the experiments ``names`` at ``profile`` (computing only what
-    :func:`reacher.experiments.run_experiments` computes there unasked), and that profile; or, at a
-    profile beyond quick where one of them has no run yet, the quick profile's records of all of
-    them, computing nothing, and the quick profile: a notebook section then shows one budget, and
-    says which.
-
-    Raises ``LookupError`` naming the experiments without a run at the profile returned (not
-    computed within ``unasked_core_hours``, or overrides that gave them keys without records): a
-    section needs every one.
-    """
-    from reacher.experiments import run_experiments
-
-    records, shown = run_experiments(names, profile, **run_arguments), profile
-    if profile.name not in ("smoke", "quick") and not all(records.values()):
-        shown = get_profile("quick")
-        reading = {key: value for key, value in run_arguments.items() if key in ("processes", "device", "progress")}
-        records = run_experiments(names, shown, core_hours=0, **reading)
-    missing = [name for name, runs in records.items() if not runs]
-    if missing:
-        where = f"the {shown.name!r} profile" + (f" (nor at {profile.name!r})" if shown is not profile else "")
-        raise LookupError(
-            f"no runs of {missing} at {where}, and this section needs them all: they cost more than "
-            f"unasked_core_hours={profile.unasked_core_hours:g} lets a notebook compute, or overrides changed their "
-            f"keys. Compute them with `python -m reacher.experiments run {' '.join(missing)} --profile {shown.name}` "
-            f"(an override as `--set NAME=VALUE`), or give the notebook a larger unasked_core_hours")
-    return records, shown
-
-
 def notebook_paths() -> list[Path]:
     """Every notebook of the repository, in section order."""
     return sorted(paths.NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))

@@ -17,16 +17,23 @@ from matplotlib.patches import Arc
 
 from reacher import paths
 from reacher.envs.kinematics import forward_kinematics
+from reacher.experiments.sections import Section
 from reacher.reporting.success import corner_count, every_run_at_a_corner
 
 FIGURE_MESSAGE = "saved figure: "
 """Prefix of the line :func:`save_figure` prints; the notebook tests read it back."""
 
 
-def save_figure(figure: Figure, label: str, profile: str = "quick") -> Path:
+def save_figure(figure: Figure, label: str, profile: str | Section = "quick") -> Path | None:
     """Write ``<label>.png`` (and a PDF beside it) into ``profile``'s figures folder
     (:func:`reacher.paths.figures_dir`), print where, and return the PNG path. A figure whose
-    titles do not name ``profile`` gets it in its heading first (:func:`name_profile`)."""
+    titles do not name ``profile`` gets it in its heading first (:func:`name_profile`). For a
+    notebook section (:class:`~reacher.experiments.Section`): its notebook's profile, and only
+    where it shows that profile's records (else nothing is written: None)."""
+    if isinstance(profile, Section):
+        if not profile.saves:
+            return None
+        profile = profile.asked.name
     name_profile(figure, profile)
     png = paths.figures_dir(profile) / f"{label}.png"
     figure.savefig(png, dpi=150, bbox_inches="tight")
@@ -443,4 +450,39 @@ def thesis_comparison(table: pd.DataFrame, references: dict[str, float] | None =
     figure.suptitle(f"The thesis' chapter 6 against ours, profile {profile}{mixed}\nour interval: bootstrap 95 % "
                     "from n = 5, the range for n = 2–4, none for n = 1; lines: the reference policies' test success",
                     fontsize=10)
+    return figure
+
+
+def parallel_throughput_figure(throughput: pd.DataFrame) -> Figure:
+    """fig:parallelThroughput from :func:`reacher.experiments.benchmarks.parallel_throughput`'s rows
+    (``environment``, ``mode``, ``N``, ``steps/s``): per environment (a panel), the steps per
+    second of all N workers together against N, one line per mode, and one local environment's
+    rate (dashed); one legend for all panels, naming each entry once."""
+    from matplotlib.lines import Line2D
+
+    environments = list(dict.fromkeys(throughput["environment"]))
+    modes = [mode for mode in dict.fromkeys(throughput["mode"]) if mode != "local"]
+    colours = {mode: f"C{i}" for i, mode in enumerate(modes)}
+    counts = sorted(set(throughput.loc[throughput["mode"] != "local", "N"]))
+    figure, axes = plt.subplots(1, len(environments), figsize=(4.2 * len(environments), 3.6), squeeze=False,
+                                layout="constrained")
+    for ax, environment in zip(axes[0], environments):
+        rows = throughput[throughput["environment"] == environment]
+        for mode in modes:
+            part = rows[rows["mode"] == mode].sort_values("N")
+            ax.plot(part["N"], part["steps/s"], marker="o", color=colours[mode])
+        for rate in rows.loc[rows["mode"] == "local", "steps/s"]:
+            ax.axhline(rate, color="grey", ls="--", lw=1.2)
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(counts, [str(n) for n in counts])
+        ax.minorticks_off()
+        ax.set_ylim(bottom=0)
+        ax.set_xlabel("workers (environments stepped in parallel)")
+        ax.set_title(environment, fontsize=10)
+    axes[0, 0].set_ylabel("environment steps per second,\nall workers together")
+    words = {"AsyncEnvironment": "AsyncEnvironment (one child process per worker)",
+             "server": "server (one client per worker, one simulation server)"}
+    handles = [Line2D([], [], marker="o", color=colours[mode], label=words.get(mode, mode)) for mode in modes]
+    handles.append(Line2D([], [], color="grey", ls="--", lw=1.2, label="one local environment, no worker"))
+    figure.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False)
     return figure

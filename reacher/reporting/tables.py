@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from reacher import paths
+from reacher.experiments.sections import Section
 from reacher.reporting import thesis
 from reacher.paths import write_atomic
 
@@ -42,8 +43,14 @@ def measured_table(name: str, profile: str, measure: Callable[[], pd.DataFrame],
     return table
 
 
-def save_table(table: pd.DataFrame, name: str, profile: str, float_format: str = "{:.4g}") -> Path:
-    """Write ``name``.csv, .md and .tex for ``profile``; returns the CSV path."""
+def save_table(table: pd.DataFrame, name: str, profile: str | Section, float_format: str = "{:.4g}") -> Path | None:
+    """Write ``name``.csv, .md and .tex for ``profile`` and return the CSV path; for a notebook
+    section (:class:`~reacher.experiments.Section`), at its notebook's profile, and only where it
+    shows that profile's records (else nothing is written: None)."""
+    if isinstance(profile, Section):
+        if not profile.saves:
+            return None
+        profile = profile.asked.name
     folder = paths.results_dir(profile) / "tables"
     csv = folder / f"{name}.csv"
     write_atomic(csv, table.to_csv(index=False))

@@ -1,4 +1,6 @@
-"""Throughput measurements shared by ``bench/`` and the notebooks: rates measured in one run.
+"""Throughput measurements shared by ``bench/`` and the notebooks: rates measured in one run (the
+experiments' layer: measuring steps and trains, which reporting never does; the figure is in
+:mod:`reacher.reporting.plots`).
 Training rates are measured on one torch thread (each worker process on its own), as the
 experiment runner trains."""
 
@@ -7,7 +9,7 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -23,10 +25,6 @@ from reacher.envs.planar_rendering import FastRenderer, MatplotlibRenderer
 from reacher.registry import make_env
 from reacher.simulation.async_environment import AsyncEnvironment, step_all
 from reacher.simulation.remote import RemoteEnv
-
-if TYPE_CHECKING:
-    import matplotlib.figure
-
 
 def measure_rate(call: Callable[[], object], work_per_call: int, seconds: float) -> float:
     """Units of work per second of ``call`` (after one warm-up call), timed for about ``seconds``."""
@@ -149,42 +147,6 @@ def parallel_throughput(env_id: str, env_kwargs: dict, counts: list[int], second
             for env in envs:
                 env.close()
     return pd.DataFrame(rows, columns=["mode", "N", "steps/s"])
-
-
-def parallel_throughput_figure(throughput: pd.DataFrame) -> matplotlib.figure.Figure:
-    """fig:parallelThroughput from :func:`reacher.reporting.benchmarks.parallel_throughput`'s rows
-    (``environment``, ``mode``, ``N``, ``steps/s``): per environment (a panel), the steps per
-    second of all N workers together against N, one line per mode, and one local environment's
-    rate (dashed); one legend for all panels, naming each entry once."""
-    import matplotlib.pyplot as plt  # here: the bench scripts that time environments draw nothing
-    from matplotlib.lines import Line2D
-
-    environments = list(dict.fromkeys(throughput["environment"]))
-    modes = [mode for mode in dict.fromkeys(throughput["mode"]) if mode != "local"]
-    colours = {mode: f"C{i}" for i, mode in enumerate(modes)}
-    counts = sorted(set(throughput.loc[throughput["mode"] != "local", "N"]))
-    figure, axes = plt.subplots(1, len(environments), figsize=(4.2 * len(environments), 3.6), squeeze=False,
-                                layout="constrained")
-    for ax, environment in zip(axes[0], environments):
-        rows = throughput[throughput["environment"] == environment]
-        for mode in modes:
-            part = rows[rows["mode"] == mode].sort_values("N")
-            ax.plot(part["N"], part["steps/s"], marker="o", color=colours[mode])
-        for rate in rows.loc[rows["mode"] == "local", "steps/s"]:
-            ax.axhline(rate, color="grey", ls="--", lw=1.2)
-        ax.set_xscale("log", base=2)
-        ax.set_xticks(counts, [str(n) for n in counts])
-        ax.minorticks_off()
-        ax.set_ylim(bottom=0)
-        ax.set_xlabel("workers (environments stepped in parallel)")
-        ax.set_title(environment, fontsize=10)
-    axes[0, 0].set_ylabel("environment steps per second,\nall workers together")
-    words = {"AsyncEnvironment": "AsyncEnvironment (one child process per worker)",
-             "server": "server (one client per worker, one simulation server)"}
-    handles = [Line2D([], [], marker="o", color=colours[mode], label=words.get(mode, mode)) for mode in modes]
-    handles.append(Line2D([], [], color="grey", ls="--", lw=1.2, label="one local environment, no worker"))
-    figure.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8, frameon=False)
-    return figure
 
 
 def parallel_training_rate(algorithm: str, steps: int, workers: int, env_id: str = "reacher/PlanarReacher-v0",
