@@ -1,7 +1,6 @@
 """The experiment runner: cached, atomic, resumable runs; failures that lose nothing; the tables."""
 
 import dataclasses
-import json
 import math
 import os
 import signal
@@ -19,7 +18,8 @@ from reacher.reporting import thesis
 from reacher.envs.kinematics import STEP_ANGLE, forward_kinematics
 from reacher.learning.evaluation import evaluate_policy
 from reacher.experiments import (
-    EXPERIMENTS, Experiment, ExperimentError, load_records, protocol_cost, run_experiments, run_specs, scores_table,
+    EXPERIMENTS, Experiment, ExperimentError, RunRecord, TestResult, load_records, protocol_cost, read_record,
+    run_experiments, run_specs, scores_table,
 )
 from reacher.learning.inverse_model import InverseModelPolicy, collect_random_transitions, train_inverse_model
 from reacher.learning.policies import RandomPolicy
@@ -46,7 +46,7 @@ def finished(names):
         for spec in run_specs(name, SMOKE):
             path = spec.path()
             if path.exists():
-                found[path] = (path.stat().st_mtime_ns, json.loads(path.read_text())["started"])
+                found[path] = (path.stat().st_mtime_ns, read_record(path).started)
     return found
 
 
@@ -64,7 +64,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_runs(output):
     before = finished(names)
     assert 2 <= len(before) < total, f"{len(before)} of {total} runs finished when the sweep was killed"
     for path in before:  # whole records only: atomic writes
-        assert json.loads(path.read_text())["tests"]
+        assert read_record(path).tests
 
     records = run_experiments(names, "smoke", processes=2, progress=False)
 
@@ -163,15 +163,15 @@ def test_a_profile_with_a_cost_limit_computes_only_the_runs_within_it(output, ca
 def test_finished_runs_are_read_not_rerun_unless_forced(output):
     first = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
     again = run_experiments("reference_jacobian", "smoke", progress=False)["reference_jacobian"]
-    assert [r["started"] for r in again] == [r["started"] for r in first]
+    assert [r.started for r in again] == [r.started for r in first]
     forced = run_experiments("reference_jacobian", "smoke", force=True, progress=False)["reference_jacobian"]
-    assert forced[0]["started"] > first[0]["started"]
-    assert forced[0]["tests"] == first[0]["tests"]  # same seeds, same scores
+    assert forced[0].started > first[0].started
+    assert forced[0].tests == first[0].tests  # same seeds, same scores
     # another protocol is another run, next to the first
     other = get_profile("smoke", test_episodes=7)
     run_experiments("reference_jacobian", other, progress=False)
     assert len(list((output / "results" / "smoke" / "reference_jacobian").glob("*.json"))) == 2
-    assert load_records("reference_jacobian", other)[0]["tests"][0]["episodes"] == 7
+    assert load_records("reference_jacobian", other)[0].tests[0].episodes == 7
 
 
 def test_each_sweep_writes_where_its_caller_says_at_the_time(tmp_path, monkeypatch):
@@ -189,17 +189,17 @@ def test_each_sweep_writes_where_its_caller_says_at_the_time(tmp_path, monkeypat
 
 def test_a_record_holds_protocol_provenance_learning_and_scores(output):
     record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
-    assert record["config"]["steps"] == SMOKE.physical_steps and record["seed"] == SMOKE.seed
-    assert record["versions"]["torch"] and record["versions"]["dartpy"] and record["device"] == "cpu"
-    assert len(record["git_commit"] or "") == 40 and record["wall_time"] > 0
-    learning = pd.DataFrame(record["learning"])
+    assert record.config["steps"] == SMOKE.physical_steps and record.seed == SMOKE.seed
+    assert record.versions["torch"] and record.versions["dartpy"] and record.device == "cpu"
+    assert len(record.git_commit or "") == 40 and record.wall_time > 0
+    learning = pd.DataFrame(record.learning)
     assert learning["step"].is_monotonic_increasing and learning["step"].max() <= SMOKE.physical_steps
-    assert len(record["tests"]) == 1 and record["tests"][0]["episodes"] == SMOKE.test_episodes
-    assert 0.0 <= record["tests"][0]["success_rate"] <= 1.0 and 1 <= record["tests"][0]["mean_steps"] <= 1000
+    assert len(record.tests) == 1 and record.tests[0].episodes == SMOKE.test_episodes
+    assert 0.0 <= record.tests[0].success_rate <= 1.0 and 1 <= record.tests[0].mean_steps <= 1000
     assert not list((output / "results" / "smoke" / "physical_ddpg" / "checkpoints").glob("*.pt"))
     # the diagnostics early in training are those of the same training stopped there (the baseline
     # is deterministic), and the final ones are the final networks'
-    diagnostics = record["diagnostics"]
+    diagnostics = record.diagnostics
     early = train("ddpg", steps=SMOKE.diagnostic_steps, seed=SMOKE.seed, progress=False, device="cpu")
     assert diagnostics["early"] == {"step": SMOKE.diagnostic_steps,
                                     **policy_diagnostics(early.actor, early.critic, probe_states(SMOKE.probe_states))}
@@ -211,17 +211,17 @@ def test_a_records_scores_are_its_actors_on_its_test_seeds(output, one_thread):
     that checkpoint) learns the same episodes, and its actor tested here on the record's test
     seeds scores exactly what the record holds."""
     record = run_experiments("physical_ddpg", get_profile("smoke", physical_runs=1), progress=False)["physical_ddpg"][0]
-    hyperparameters = record["config"]["hyperparameters"]
+    hyperparameters = record.config["hyperparameters"]
     trained = None
     for steps in (SMOKE.diagnostic_steps, SMOKE.physical_steps):
         trained = train("ddpg", steps=steps, seed=SMOKE.seed, checkpoint=output / "same.pt", progress=False,
                         device="cpu", **hyperparameters)
     columns = ["episode", "success", "return", "length", "step"]
-    assert trained.record[columns].equals(pd.DataFrame(record["learning"])[columns])
-    test = record["tests"][0]
-    evaluation = evaluate_actor(trained.actor, episodes=test["episodes"], seed=test["test_seed"])
+    assert trained.record[columns].equals(pd.DataFrame(record.learning)[columns])
+    test = record.tests[0]
+    evaluation = evaluate_actor(trained.actor, episodes=test.episodes, seed=test.test_seed)
     assert (evaluation.success_rate, evaluation.mean_steps, evaluation.mean_return) == \
-        (test["success_rate"], test["mean_steps"], test["mean_return"])
+        (test.success_rate, test.mean_steps, test.mean_return)
 
 
 def test_a_runs_key_covers_every_hyperparameter():
@@ -285,10 +285,13 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     assert detectable_difference(spread, spread) == pytest.approx(2.8016 * np.std(spread, ddof=1) * np.sqrt(0.4),
                                                                   rel=1e-4)
 
-    def record(policy, seed: int) -> dict:
+    def record(policy, seed: int) -> RunRecord:
         evaluation = evaluate_policy(policy, episodes=50, seed=seed)
-        return {"tests": [{"episodes": 50, "test_seed": seed, "success_rate": evaluation.success_rate,
-                           "mean_steps": evaluation.mean_steps}]}
+        test = TestResult(test=0, test_seed=seed, episodes=50, success_rate=evaluation.success_rate,
+                          mean_steps=evaluation.mean_steps, mean_return=evaluation.mean_return)
+        return RunRecord(experiment="crafted", label="crafted", run=0, seed=seed, key="0000000000", profile="smoke",
+                         config={}, versions={}, git_commit=None, git_dirty=None, device="cpu", machine={},
+                         started=0.0, wall_time=0.0, tests=[test])
 
     corner = [record(ConstantPolicy(np.array([1.0, 1.0], dtype=np.float32)), seed) for seed in (1, 2)]
     other = [record(ConstantPolicy(np.array([1.0, 0.37], dtype=np.float32)), seed) for seed in (1, 2)]
@@ -355,13 +358,13 @@ def test_the_cost_estimate_reproduces_the_measured_wall_time_and_scales_with_the
     measured = get_profile("smoke", physical_runs=1)
     same = protocol_cost(measured, measured).set_index("experiment")
     for name in ("physical_ddpg", "reference_jacobian"):
-        assert same.loc[name, "core-hours"] * 3600 == pytest.approx(records[name][0]["wall_time"], rel=1e-9)
+        assert same.loc[name, "core-hours"] * 3600 == pytest.approx(records[name][0].wall_time, rel=1e-9)
     assert np.isnan(same.loc["physical_async_ddpg", "core-hours"])  # no record, no estimate
     longer = get_profile("smoke", physical_runs=3, physical_steps=3 * SMOKE.physical_steps, test_episodes=40)
     scaled = protocol_cost(measured, longer).set_index("experiment").loc["physical_ddpg"]
     record = records["physical_ddpg"][0]
-    training = record["training_wall_time"]
-    expected = 3 * (3 * training + (record["wall_time"] - training) * 40 / SMOKE.test_episodes)
+    training = record.training_wall_time
+    expected = 3 * (3 * training + (record.wall_time - training) * 40 / SMOKE.test_episodes)
     assert scaled["core-hours"] * 3600 == pytest.approx(expected, rel=1e-9) and scaled["runs"] == 3
 
 
@@ -369,9 +372,9 @@ def test_a_resumed_runs_cost_counts_the_training_of_every_attempt():
     """The committed full end-to-end run trained over three attempts (sessions): its record's wall
     time is the last attempt's, its training time the sum of all, and its cost is the latter."""
     record = load_records("endtoend_async_ddpg", "full")[0]
-    assert record["training_wall_time"] > record["wall_time"]  # resumed
+    assert record.training_wall_time > record.wall_time  # resumed
     cost = protocol_cost("full", "full", ["endtoend_async_ddpg"]).set_index("experiment").loc["endtoend_async_ddpg"]
-    assert cost["core-hours"] * 3600 == pytest.approx(record["training_wall_time"], rel=1e-9)  # lockstep: one core
+    assert cost["core-hours"] * 3600 == pytest.approx(record.training_wall_time, rel=1e-9)  # lockstep: one core
     assert "1 resumed" in cost["measured on"]
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from reacher.experiments import EXPERIMENTS, METHODS, PLANAR, Experiment, Method, execute_run, run_specs
 from reacher.experiments.execution import compute_and_save
+from reacher.experiments.records import read_record
 from reacher.experiments.methods import DDPGMethod, Execution
 from reacher.experiments.runs import devices_for, files_of
 from reacher.learning.algorithms import ALGORITHMS
@@ -54,13 +55,14 @@ def test_a_method_of_ones_own_runs_end_to_end_as_an_entry_of_the_registry(tmp_pa
     assert [s.seed for s in specs] == [SMOKE.seed, SMOKE.seed + 1] and specs[0].config["device"] == "cpu"
     assert specs[0].cores == 1 and files_of(specs[0]) == [specs[0].path()]
     record = execute_run(specs[0])
-    assert record["config"] == {"method": "fixed_action", "env_id": PLANAR, "device": "cpu", "tests": 1,
-                                "test_episodes": SMOKE.test_episodes, "action": [1.0, 0.37]}
-    assert record["action"] == [1.0, 0.37] and record["learning"] == {"episode": [0], "return": [0.0]}
-    (test,) = record["tests"]
-    assert test["episodes"] == len(test["episode_steps"]) == SMOKE.test_episodes and 0 <= test["success_rate"] <= 1
-    path = compute_and_save(specs[1])
-    assert json.loads(specs[1].path().read_text())["key"] == specs[1].key and path == str(specs[1].path())
+    assert record.config == {"method": "fixed_action", "env_id": PLANAR, "device": "cpu", "tests": 1,
+                              "test_episodes": SMOKE.test_episodes, "action": [1.0, 0.37]}
+    assert record.extra == {"action": [1.0, 0.37]} and record.learning == {"episode": [0], "return": [0.0]}
+    (test,) = record.tests
+    assert test.episodes == len(test.episode_steps) == SMOKE.test_episodes and 0 <= test.success_rate <= 1
+    saved = compute_and_save(specs[1])
+    assert json.loads(specs[1].path().read_text())["key"] == specs[1].key and saved.path == specs[1].path()
+    assert read_record(specs[1].path()) == saved and saved.key == specs[1].key
     with pytest.raises(ValueError, match=r"unknown method 'no_such_method'; expected one of \['ddpg'"):
         run_specs(Experiment("toy_unknown", "unknown", "no_such_method"), SMOKE)
 

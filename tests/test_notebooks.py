@@ -156,11 +156,11 @@ def check_pendulum_table(csv):
     (record,) = load_records("pendulum_sb3_check", "smoke")
     table = pd.read_csv(csv)
     assert table["implementation"].tolist() == ["ours", "Stable-Baselines3"]
-    assert table["test return (mean)"].tolist() == pytest.approx(record["comparison"]["test return (mean)"])
+    assert table["test return (mean)"].tolist() == pytest.approx(record.extra["comparison"]["test return (mean)"])
     assert ((-3300 < table["test return (mean)"]) & (table["test return (mean)"] < 0)).all()
-    curves = pd.DataFrame(record["curves"])
+    curves = pd.DataFrame(record.extra["curves"])
     assert set(curves["implementation"]) == {"ours", "Stable-Baselines3"}
-    assert curves["step"].max() <= record["config"]["steps"]
+    assert curves["step"].max() <= record.config["steps"]
 
 
 def check_schedule_throughput(csv):
@@ -198,8 +198,8 @@ def check_schedule_comparison(csv):
         records = load_records(name, in_processes)
         assert row["n"] == len(records) == 2
         assert row["success %"] == pytest.approx(
-            100 * sum(r["tests"][0]["success_rate"] for r in records) / len(records))
-        assert all(r["config"]["hyperparameters"].get("schedule", "processes") == row["schedule"] for r in records)
+            100 * sum(r.tests[0].success_rate for r in records) / len(records))
+        assert all(r.config["hyperparameters"].get("schedule", "processes") == row["schedule"] for r in records)
         if row["schedule"] == "lockstep":
             assert 0 <= row["success p"] <= 1
 
@@ -282,13 +282,13 @@ def test_the_raw_scores_notebook_reads_every_record_and_computes_no_run(tmp_path
     assert sorted(tmp_path.glob("results/smoke/*/*.json")) == before
     table = pd.read_csv(tmp_path / "results/smoke/tables/thesisComparison.csv").set_index("experiment")
     assert len(table) == 14 and table.loc["DDPG baseline", "n"] == len(records["physical_ddpg"])
-    scores = [100 * t["success_rate"] for r in records["physical_ddpg"] for t in r["tests"]]
+    scores = [100 * t.success_rate for r in records["physical_ddpg"] for t in r.tests]
     assert table.loc["DDPG baseline", "mean"] == pytest.approx(sum(scores) / len(scores))
     assert table.loc["DDPG baseline", "verdict"] != "no runs yet" and table.loc["DDPG baseline", "records"] == "smoke"
     assert table["thesis mean"].notna().all() and table.loc["distributed DDPG", "verdict"] == "no runs yet"
     assert (table.loc[table["n"] == 0, "verdict"] == "no runs yet").all()
     raw = pd.read_csv(tmp_path / "results/smoke/tables/rawScores.csv")
-    assert len(raw) == sum(len(r["tests"]) for runs in records.values() for r in runs)
+    assert len(raw) == sum(len(r.tests) for runs in records.values() for r in runs)
 
 
 def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and_computes_nothing(
@@ -318,12 +318,12 @@ def test_a_section_beyond_quick_without_all_its_runs_shows_the_quick_records_and
     assert not section.saves and "`full`" in section.banner("this table is") and "`quick`" in section.banner("x")
     assert save_table(pd.DataFrame({"a": [1]}), "sectionTable", section) is None
     assert not list(tmp_path.glob("results/*/tables/sectionTable.*"))
-    assert {name: {r["profile"] for r in runs} for name, runs in records.items()} == {
+    assert {name: {r.profile for r in runs} for name, runs in records.items()} == {
         "physical_ddpg": {"quick"}, "physical_async_ddpg": {"quick"}}
     assert len(records["physical_async_ddpg"]) == len(
         list((tmp_path / "results/quick/physical_async_ddpg").glob("*.json")))
     section = records_or_quick(["physical_ddpg"], full, progress=False)
-    assert section.profile is full and {r["profile"] for r in section["physical_ddpg"]} == {"full"}
+    assert section.profile is full and {r.profile for r in section["physical_ddpg"]} == {"full"}
     assert section.saves and section.banner("this table is") == ""
     saved = save_table(pd.DataFrame({"a": [1]}), "sectionTable", section)
     assert saved == tmp_path / "results/full/tables/sectionTable.csv"

@@ -1,7 +1,6 @@
 """Beyond the thesis, the pixel learner (``SharedEncoderDDPG``): its n-step replay, its exact resume,
 its actions against the thesis' two-front actor's, and the learning curve its runs keep."""
 
-import json
 import os
 import signal
 import subprocess
@@ -11,7 +10,7 @@ import time
 import pytest
 import torch
 
-from reacher.experiments import run_experiments, run_specs
+from reacher.experiments import read_record, run_experiments, run_specs
 from reacher.learning.algorithms.diagnostics import action_spread, actor_saturation, probe_frames, probe_states
 from reacher.learning.replay import NStepReturns
 from reacher.learning.training import train
@@ -161,13 +160,13 @@ def test_a_pixel_run_keeps_its_learning_curve_across_an_interruption(tmp_path, o
         carried = run_experiments("pixel_ablation_full", smoke, processes=1, progress=False)["pixel_ablation_full"][0]
     finally:
         del os.environ["REACHER_OUTPUT"]
-    assert carried["diagnostics"]["curve"] == [] and carried["diagnostics"]["final"]["step"] == 2600
-    straight = json.loads(next((straight_dir / "results" / "smoke" / "pixel_ablation_full").glob("*.json")).read_text())
-    point, = straight["diagnostics"]["curve"]
+    assert carried.diagnostics["curve"] == [] and carried.diagnostics["final"]["step"] == 2600
+    straight = read_record(next((straight_dir / "results" / "smoke" / "pixel_ablation_full").glob("*.json")))
+    point, = straight.diagnostics["curve"]
     assert point["step"] == 1300 and len(point["episode_steps"]) == config["curve_episodes"]
     clock = "training_wall_time"  # the only thing a resumed run may differ in
-    assert [{k: v for k, v in p.items() if k != clock} for p in resumed["diagnostics"]["curve"]] == [
+    assert [{k: v for k, v in p.items() if k != clock} for p in resumed.diagnostics["curve"]] == [
         {k: v for k, v in point.items() if k != clock}]
     for stage in ("early", "final"):
         assert ({"saturated_share", "action_spread", "action_sd", "constant", "sign_agreement"}
-                <= set(straight["diagnostics"][stage]))
+                <= set(straight.diagnostics[stage]))

@@ -1,12 +1,13 @@
 """The runner's Ray backend, on a local Ray instance: the same records as the process pool's."""
 
-import json
 import subprocess
 import sys
 
 import pytest
 
-from reacher.experiments import Experiment, ExperimentError, load_records, run_experiments, run_specs, scores_table
+from reacher.experiments import (
+    Experiment, ExperimentError, load_records, read_record, run_experiments, run_specs, scores_table,
+)
 from reacher.profiles import get_profile
 
 pytest.importorskip("ray")
@@ -32,17 +33,17 @@ def test_a_smoke_sweep_on_ray_gives_the_pools_scores_and_a_failure_names_its_run
     # the driver wrote the pretraining's model beside its record, and the RL runs link that record
     (pretraining,) = run_specs("pretrain_forward_clean", smoke)
     assert pretraining.model_path().exists()
-    assert {r["representation"]["key"] for r in on_ray["hybrid_forward_clean"]} == {pretraining.key}
+    assert {r.extra["representation"]["key"] for r in on_ray["hybrid_forward_clean"]} == {pretraining.key}
 
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path / "pool"))
     in_pool = run_experiments(DETERMINISTIC, "smoke", processes=2, progress=False)
     assert scores(on_ray).equals(scores(in_pool))
     # a finished sweep is read back, not recomputed
     monkeypatch.setenv("REACHER_OUTPUT", str(tmp_path / "ray"))
-    stamps = {name: [r["started"] for r in runs] for name, runs in on_ray.items()}
+    stamps = {name: [r.started for r in runs] for name, runs in on_ray.items()}
     again = run_experiments(DETERMINISTIC, "smoke", processes=2, backend="ray", progress=False)
-    assert {name: [r["started"] for r in runs] for name, runs in again.items()} == stamps
-    assert json.loads(pretraining.path().read_text())["errors"]
+    assert {name: [r.started for r in runs] for name, runs in again.items()} == stamps
+    assert read_record(pretraining.path()).extra["errors"]
 
 
 def test_bad_backend_arguments_are_clear_errors():

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from reacher.experiments import RunRecord, TestResult
 from reacher.experiments.environment_checks import renderer_agreement
 from reacher.reporting.tables import wall_time_table
 
@@ -22,11 +23,19 @@ def test_renderer_agreement_measures_both_renderers_on_the_same_states():
     assert not np.array_equal(renderer_agreement(3, seed=1)[1], reference[:3])
 
 
-def record(wall: float, steps: int, workers: int | None = None, schedule: str | None = None) -> dict:
+def crafted(label: str = "crafted", run: int = 0, seed: int = 0, config: dict | None = None,
+            tests: list[TestResult] | None = None, **fields) -> RunRecord:
+    """A record made up for a test: only the fields it sets mean anything."""
+    return RunRecord(experiment="crafted", label=label, run=run, seed=seed, key="0000000000", profile="smoke",
+                     config=config or {}, versions={}, git_commit=None, git_dirty=None, device="cpu", machine={},
+                     started=0.0, wall_time=0.0, tests=tests or [], **fields)
+
+
+def record(wall: float, steps: int, workers: int | None = None, schedule: str | None = None) -> RunRecord:
     config = {"steps": steps, "hyperparameters": {} if schedule is None else {"schedule": schedule}}
     if workers:
         config["workers"] = workers
-    return {"training_wall_time": wall, "config": config}
+    return crafted(config=config, training_wall_time=wall)
 
 
 def test_wall_time_table_says_each_rows_cores_and_speed_up_over_the_baseline():
@@ -111,19 +120,19 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
     from reacher.learning.policies import ConstantPolicy, JacobianPolicy
     from reacher.reporting.success import NOT_RECORDED, marked_scores, raw_scores_table, score_summary
 
-    def run(label: str, policy, seed: int, keep_steps: bool = True) -> dict:
+    def run(label: str, policy, seed: int, keep_steps: bool = True, constant: bool | None = None) -> RunRecord:
         steps, successes = episode_outcomes(policy, 40, seed)
-        test = {"test": 0, "test_seed": seed, "episodes": 40, "success_rate": float(successes.mean()),
-                "mean_steps": float(steps.mean()), "mean_return": 0.0}
-        if keep_steps:
-            test |= {"episode_steps": steps.tolist(), "episode_successes": successes.tolist()}
-        return {"label": label, "run": seed, "seed": seed, "config": {"env_id": "reacher/PlanarReacher-v0"},
-                "tests": [test]}
+        test = TestResult(test=0, test_seed=seed, episodes=40, success_rate=float(successes.mean()),
+                          mean_steps=float(steps.mean()), mean_return=0.0,
+                          episode_steps=steps.tolist() if keep_steps else None,
+                          episode_successes=successes.tolist() if keep_steps else None)
+        return crafted(label, seed, seed, {"env_id": "reacher/PlanarReacher-v0"}, [test],
+                       diagnostics=None if constant is None else {"final": {"constant": constant}})
 
-    records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0), run("spin", JacobianPolicy(), 1)],
-               "reach": [run("reach", JacobianPolicy(), 2)], "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}
-    for record, constant in zip([*records["spin"], *records["reach"]], (True, False, False)):
-        record["diagnostics"] = {"final": {"constant": constant}}  # "old" predates the diagnostics
+    records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0, constant=True),
+                        run("spin", JacobianPolicy(), 1, constant=False)],
+               "reach": [run("reach", JacobianPolicy(), 2, constant=False)],
+               "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}  # "old" predates the diagnostics
     scores = marked_scores(records)
     assert list(scores["corner"]) == ["corner (+1, -1)", "", "", ""]
     assert scores.loc[0, "direct reach"] == 0.0 and scores.loc[2, "direct reach"] == 100.0

@@ -212,10 +212,10 @@ def test_a_ddpg_run_on_a_state_model_reuses_its_pretraining_and_links_its_record
     written = json.loads(pretraining.path().read_text())
     stamp = pretraining.model_path().stat().st_mtime_ns
     for record in records:
-        link = record["representation"]
+        link = record.extra["representation"]
         assert link["key"] == pretraining.key and link["errors"] == written["errors"]
-        assert (record["config"]["env_id"] == "reacher/EncodedPlanarReacher-v0"
-                and record["tests"][0]["episodes"] == SMOKE.test_episodes)
+        assert (record.config["env_id"] == "reacher/EncodedPlanarReacher-v0"
+                and record.tests[0].episodes == SMOKE.test_episodes)
     # more runs on the same model: the model is not trained again
     run_experiments(["hybrid_forward_clean"], get_profile("smoke", hybrid_runs=3), processes=1, progress=False)
     assert pretraining.model_path().stat().st_mtime_ns == stamp

@@ -106,7 +106,7 @@ def test_the_mujoco_check_table_averages_each_implementations_runs():
     checks = {"mujoco_reacher_ddpg": "our DDPG baseline", "mujoco_reacher_sb3_td3": "TD3 (Stable-Baselines3)"}
     records = run_experiments(list(checks), quick, core_hours=0, progress=False, device="cpu")
     table, per_run = mujoco_check_table(records, checks, random_return=-42.5)
-    ours = [r["tests"][0]["mean_return"] for r in records["mujoco_reacher_ddpg"]]
+    ours = [r.tests[0].mean_return for r in records["mujoco_reacher_ddpg"]]
     row = table[table["source"].str.startswith("our DDPG baseline")].iloc[0]
     assert row["return"] == pytest.approx(sum(ours) / len(ours))
     assert f"({len(ours)} run" in row["source"]

@@ -29,7 +29,10 @@ from reacher.experiments.catalogue import (
 from reacher.experiments.cost import SECTION_NOTEBOOKS, protocol_cost
 from reacher.experiments.execution import execute_run, provenance
 from reacher.experiments.methods import METHODS, Method, evaluation_seed
-from reacher.experiments.records import learning_records, load_records, scores_table, trained_state_model
+from reacher.experiments.records import (
+    RunRecord, TestResult, learning_records, load_records, read_record, scores_table, trained_state_model,
+    write_record,
+)
 from reacher.experiments.runs import RunSpec, experiment, run_specs
 from reacher.experiments.scheduler import BACKENDS, ExperimentError, run_experiments
 from reacher.experiments.sections import Section, records_or_quick
@@ -37,6 +40,6 @@ from reacher.experiments.sections import Section, records_or_quick
 __all__ = ["ABLATION_BASE", "ABLATION_BASELINE_CELLS", "ABLATION_CELLS", "BACKENDS", "DART", "ENCODED", "ENDTOEND",
            "EXPERIMENTS", "METHODS", "MUJOCO", "PIXEL_ABLATION", "PIXELS", "PIXEL_MODELS", "PLANAR",
            "SECTION_NOTEBOOKS", "SHARED_ENDTOEND", "STATE_MODELS", "Experiment", "ExperimentError", "Method",
-           "RunSpec", "Section", "evaluation_seed", "execute_run", "experiment", "learning_records", "load_records",
-           "protocol_cost", "provenance", "records_or_quick", "run_experiments", "run_specs", "scores_table",
-           "trained_state_model"]
+           "RunRecord", "RunSpec", "Section", "TestResult", "evaluation_seed", "execute_run", "experiment",
+           "learning_records", "load_records", "protocol_cost", "provenance", "read_record", "records_or_quick",
+           "run_experiments", "run_specs", "scores_table", "trained_state_model", "write_record"]

@@ -58,15 +58,15 @@ def protocol_cost(measured: str | Profile = "quick", target: str | Profile = "fu
         per_unit = other = np.nan
         if records:
             # worker processes filled every core of their machine; a lockstep run took one
-            cores = np.array([r["machine"]["cpu_count"] if r["config"].get("workers") and
-                              r["config"]["hyperparameters"].get("schedule") != "lockstep" else 1 for r in records])
-            wall = np.array([r["wall_time"] for r in records])
-            training = np.array([r.get("training_wall_time") or (r["wall_time"] if field else 0.0) for r in records])
+            cores = np.array([r.machine["cpu_count"] if r.config.get("workers") and
+                              r.config["hyperparameters"].get("schedule") != "lockstep" else 1 for r in records])
+            wall = np.array([r.wall_time for r in records])
+            training = np.array([r.training_wall_time or (r.wall_time if field else 0.0) for r in records])
             # a resumed run's training time adds up over its attempts, its wall time is the last attempt's:
             # its time besides training (the tests) is not known, and the others' stand for it
             besides = np.where(training <= wall, wall - training, np.nan)
-            units = np.array([r["config"][field] if field else 1 for r in records])
-            episodes = np.array([sum(t["episodes"] for t in r["tests"]) for r in records])
+            units = np.array([r.config[field] if field else 1 for r in records])
+            episodes = np.array([sum(t.episodes for t in r.tests) for r in records])
             per_unit = float(np.mean(cores * training / units))
             scale = target_episodes / episodes if episodes.all() else np.ones(len(records))
             other = float(np.nanmean(cores * besides * scale)) if np.isfinite(besides).any() else 0.0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import os
 import platform
 import subprocess
@@ -14,8 +14,8 @@ import numpy as np
 
 from reacher import paths
 from reacher.experiments.methods import evaluation_seed, method_of
+from reacher.experiments.records import RunRecord, read_record, write_record
 from reacher.experiments.runs import RunSpec
-from reacher.paths import write_atomic
 
 PACKAGES = ("torch", "numpy", "gymnasium", "dartpy", "pandas", "stable_baselines3", "reacher")
 """Whose versions a record names."""
@@ -42,9 +42,10 @@ def provenance(device: str) -> dict[str, Any]:
             "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform()}}
 
 
-def execute_run(spec: RunSpec) -> dict[str, Any]:
+def execute_run(spec: RunSpec) -> RunRecord:
     """Compute one run (its method's :meth:`~reacher.experiments.methods.Method.execute`, then its
-    tests) and return its record; nothing is written but the training's checkpoint."""
+    tests) and return its record; nothing is written but the training's checkpoint. Its fields keep
+    the order the records have always had: the method's extra fields before its learning record."""
     import torch
 
     from reacher.learning.evaluation import evaluate_policy
@@ -57,9 +58,10 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
     extra, env_kwargs = {}, {}
     if not method.tested:  # runs with no policy test of ours: what the method computed is the record
         extra = method.execute(spec).extra
-        return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
-                "seed": seed, "key": spec.key, "profile": spec.profile, "config": config, **source,
-                "started": started, "wall_time": time.time() - started, **extra, "tests": []}
+        return RunRecord.from_dict({"experiment": spec.experiment.name, "label": spec.experiment.label,
+                                    "run": spec.index, "seed": seed, "key": spec.key, "profile": spec.profile,
+                                    "config": config, **source, "started": started,
+                                    "wall_time": time.time() - started, **extra, "tests": []})
     if "representation" in config:
         env_kwargs, extra["representation"] = _representation(spec)
     execution = method.execute(spec, env_kwargs)
@@ -77,9 +79,10 @@ def execute_run(spec: RunSpec) -> dict[str, Any]:
                       "mean_return": evaluation.mean_return,
                       "episode_steps": [int(n) for n in np.asarray(evaluation.lengths)[order]],
                       "episode_successes": [bool(x) for x in np.asarray(evaluation.successes)[order]]})
-    return {"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
-            "seed": seed, "key": spec.key, "profile": spec.profile, "config": config, **source,
-            "started": started, "wall_time": time.time() - started, **extra, "learning": learning, "tests": tests}
+    return RunRecord.from_dict({"experiment": spec.experiment.name, "label": spec.experiment.label, "run": spec.index,
+                                "seed": seed, "key": spec.key, "profile": spec.profile, "config": config, **source,
+                                "started": started, "wall_time": time.time() - started, **extra,
+                                "learning": learning, "tests": tests})
 
 
 def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -88,23 +91,24 @@ def _representation(spec: RunSpec) -> tuple[dict[str, Any], dict[str, Any]]:
     if not model.path().exists():
         raise FileNotFoundError(f"{spec} learns on the model of {model}, which has no record yet; run "
                                 f"{model.experiment.name} first (run_experiments orders it before)")
-    record = json.loads(model.path().read_text())
+    record = read_record(model.path())
     path = model.model_path()
     if not path.exists():
         raise FileNotFoundError(f"{model}'s record is there but its model {path.name} is not; "
                                 f"rerun {model.experiment.name} with force=True")
-    link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record["errors"],
-            "training_wall_time": record["training_wall_time"], "batches_per_second": record["batches_per_second"],
-            "final_losses": {name: values[-1] for name, values in record["losses"].items() if name != "batch"}}
+    link = {"record": f"{model.experiment.name}/{model.filename}", "key": model.key, "errors": record.extra["errors"],
+            "training_wall_time": record.training_wall_time,
+            "batches_per_second": record.extra["batches_per_second"],
+            "final_losses": {name: values[-1] for name, values in record.extra["losses"].items() if name != "batch"}}
     return {"model": str(path), "background_noise": spec.config["background_noise"],
             "device": spec.config["device"]}, link
 
 
-def compute_and_save(spec: RunSpec) -> str:
-    """A pool or Ray task: compute the run, write its record atomically, drop its checkpoints."""
-    record = execute_run(spec)
-    path = spec.path()
-    write_atomic(path, json.dumps(record, indent=1) + "\n")
+def compute_and_save(spec: RunSpec) -> RunRecord:
+    """A pool or Ray task: compute the run, write its record atomically (:func:`write_record`), drop
+    its checkpoints, and return the record (its ``path`` the file written)."""
+    record = dataclasses.replace(execute_run(spec), path=spec.path())
+    write_record(record.path, record)
     for progress in spec.progress_files():
         progress.unlink(missing_ok=True)
-    return str(path)
+    return record

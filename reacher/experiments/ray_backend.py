@@ -9,18 +9,20 @@ from typing import Any
 from reacher import paths
 from reacher.paths import write_atomic
 from reacher.experiments.execution import compute_and_save
+from reacher.experiments.records import RunRecord
 from reacher.experiments.runs import RunSpec, files_of, readiness
 
 
-def ray_task(spec: RunSpec, inputs: dict[str, bytes]) -> dict[str, bytes]:
+def ray_task(spec: RunSpec, inputs: dict[str, bytes]) -> tuple[dict[str, bytes], dict[str, Any]]:
     """A Ray task: put the files of the runs it requires into this machine's results folder,
-    compute the run, and return the files it made (relative path → bytes) for the driver to write."""
+    compute the run, and return the files it made (relative path → bytes) for the driver to write,
+    and its record as a plain dict (:meth:`RunRecord.to_dict`: what travels between machines)."""
     root = paths.results_dir(spec.profile)
     for relative, data in inputs.items():
         if not (root / relative).exists():
             write_atomic(root / relative, data)
-    compute_and_save(spec)
-    return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec)}
+    record = compute_and_save(spec)
+    return {str(path.relative_to(root)): path.read_bytes() for path in files_of(spec)}, record.to_dict()
 
 
 def start_ray(address: str | None, cpus: int | None, attempts: int = 3) -> None:
@@ -54,7 +56,7 @@ def start_ray(address: str | None, cpus: int | None, attempts: int = 3) -> None:
 
 
 def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: str | None, bar: Any,
-                failures: list[str], grace: float = 10.0) -> None:
+               failures: list[str], grace: float = 10.0) -> dict[str, RunRecord]:
     """The Ray backend: each pending run a Ray task asking for its cores (a parallel variant's
     workers, at most a node's CPUs) and a GPU where its device is CUDA; a run starts when the runs
     it requires are written. The tasks return their files and the driver writes them atomically
@@ -62,7 +64,8 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
     computed them. A task's checkpoints stay on the machine that ran it: a sweep interrupted and
     started again resumes a run from its checkpoint where Ray places it on the same machine (or
     where the machines share the results folder), and starts it anew otherwise. Ctrl-C cancels the
-    tasks (a training saves its checkpoint) and waits ``grace`` seconds for them."""
+    tasks (a training saves its checkpoint) and waits ``grace`` seconds for them. Returns the records
+    of the runs that finished (``str(spec)`` → its record, its ``path`` the driver's file)."""
     import ray
 
     started_here = not ray.is_initialized()
@@ -72,6 +75,7 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
     largest = max(node["Resources"].get("CPU", 1) for node in ray.nodes() if node["Alive"])
     task = ray.remote(max_retries=0)(ray_task)
     running: dict[Any, RunSpec] = {}
+    records: dict[str, RunRecord] = {}
     try:
         while pending or running:
             waiting_for = {str(s) for s in [*pending, *running.values()]}
@@ -93,7 +97,7 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
             for ref in done:
                 spec = running.pop(ref)
                 try:
-                    outputs = ray.get(ref)
+                    outputs, record = ray.get(ref)
                 except ray.exceptions.RayTaskError as error:  # the run raised: report it, keep the others
                     cause = error.cause if error.cause is not None else error
                     failures.append(f"{spec}: {type(cause).__name__}: {cause}")
@@ -103,6 +107,7 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
                 else:
                     for relative, data in outputs.items():  # the record last: it marks the run finished
                         write_atomic(root / relative, data)
+                    records[str(spec)] = RunRecord.from_dict(record, spec.path())
                 bar.update(1)
     except BaseException:
         for ref in running:
@@ -112,3 +117,4 @@ def run_on_ray(pending: list[RunSpec], profile: str, cpus: int | None, address: 
     finally:
         if started_here:
             ray.shutdown()
+    return records

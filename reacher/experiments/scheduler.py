@@ -15,7 +15,7 @@ from reacher.experiments.catalogue import Experiment
 from reacher.experiments.cost import protocol_cost
 from reacher.experiments.execution import compute_and_save
 from reacher.experiments.ray_backend import run_on_ray
-from reacher.experiments.records import load_records
+from reacher.experiments.records import RunRecord, read_record
 from reacher.experiments.runs import RunSpec, experiment, readiness, run_specs
 from reacher.learning.algorithms.workers import worker_context
 from reacher.profiles import Profile, as_profile
@@ -61,8 +61,10 @@ BACKENDS = ("pool", "ray")
 
 def run_experiments(names: list[str | Experiment] | str, profile: str | Profile = "quick", processes: int | None = None,
                     force: bool = False, device: str = "cpu", progress: bool = True, backend: str = "pool",
-                    address: str | None = None, core_hours: float | None = None) -> dict[str, list[dict]]:
-    """Compute the missing runs of the experiments ``names`` and return every run's record.
+                    address: str | None = None, core_hours: float | None = None) -> dict[str, list[RunRecord]]:
+    """Compute the missing runs of the experiments ``names`` and return every run's record (experiment
+    name → its records in run order): those computed now as their runs returned them, the others
+    read from their files.
 
     :param processes: size of the process pool (default: one per core); with ``backend="ray"`` and
         no ``address``, the CPUs of the local Ray instance started for the sweep
@@ -96,17 +98,19 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
             for progress in spec.progress_files():
                 progress.unlink(missing_ok=True)
     failures: list[str] = []
+    computed: dict[str, RunRecord] = {}  # str(spec) → the record its run returned
     bar = tqdm(total=len(specs), initial=len(specs) - len(pending), desc=f"runs ({profile.name})", unit="run",
                disable=not progress)
     if backend == "ray":
         try:
             if pending:  # a finished sweep is read back without starting Ray
-                run_on_ray(pending, profile.name, processes if address is None else None, address, bar, failures)
+                computed = run_on_ray(pending, profile.name, processes if address is None else None, address, bar,
+                                      failures)
         finally:
             bar.close()
         if failures:
             raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
-        return {declared.name: load_records(declared, profile, device) for declared in experiments}
+        return _records(experiments, profile, device, computed)
     running: dict[futures.Future, RunSpec] = {}
 
     def new_pool() -> futures.ProcessPoolExecutor:
@@ -140,7 +144,7 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
             for future in done:
                 spec = running.pop(future)
                 try:
-                    future.result()
+                    computed[str(spec)] = future.result()
                 except futures.process.BrokenProcessPool:
                     broken = True
                     failures.append(f"{spec}: its process died (its checkpoint, if any, is kept)")
@@ -158,7 +162,18 @@ def run_experiments(names: list[str | Experiment] | str, profile: str | Profile 
     pool.shutdown()
     if failures:
         raise ExperimentError(f"{len(failures)} of {len(specs)} runs failed:\n" + "\n".join(failures))
-    return {declared.name: load_records(declared, profile, device) for declared in experiments}
+    return _records(experiments, profile, device, computed)
+
+
+def _records(experiments: list[Experiment], profile: Profile, device: str,
+             computed: dict[str, RunRecord]) -> dict[str, list[RunRecord]]:
+    """Each experiment's records in run order, as :func:`~reacher.experiments.records.load_records`
+    reads them: those of ``computed`` (``str(spec)`` → the record its run returned) as they are, the
+    others read from their files (runs finished before; those without a file are left out)."""
+    return {declared.name: [computed[str(spec)] if str(spec) in computed else read_record(spec.path())
+                            for spec in run_specs(declared, profile, device)
+                            if str(spec) in computed or spec.path().exists()]
+            for declared in experiments}
 
 
 def _affordable(pending: list[RunSpec], profile: Profile, limit: float) -> list[RunSpec]:

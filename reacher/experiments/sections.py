@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from reacher.experiments.records import RunRecord
 from reacher.experiments.scheduler import run_experiments
 from reacher.profiles import Profile, get_profile
 
@@ -16,7 +17,7 @@ class Section:
     at ``asked``: the same profile, or quick's where ``asked`` lacks runs (then nothing of the section
     is saved, so that quick's numbers never stand in ``asked``'s tables)."""
 
-    records: dict[str, list[dict]]
+    records: dict[str, list[RunRecord]]
     profile: Profile
     asked: Profile
 
@@ -32,7 +33,7 @@ class Section:
         return (f"Not every run of this section exists at `{self.asked.name}` yet: {what} the `{self.profile.name}` "
                 f"profile's, and nothing of it is saved at `{self.asked.name}`.")
 
-    def __getitem__(self, name: str) -> list[dict]:
+    def __getitem__(self, name: str) -> list[RunRecord]:
         return self.records[name]
 
 

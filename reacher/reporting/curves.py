@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from reacher.experiments.records import RunRecord
 from reacher.learning.evaluation import CORNERS, direct_reach
 
 REACH_DIRECT: float = 70.0
@@ -19,7 +20,7 @@ CURVE_COLUMNS = ["experiment", "label", "run", "step", "success", "mean steps", 
                  "action spread", "constant", "sign agreement", "training wall time"]
 
 
-def curve_table(records: dict[str, list[dict]], best: tuple[float, float] | None = None) -> pd.DataFrame:
+def curve_table(records: dict[str, list[RunRecord]], best: tuple[float, float] | None = None) -> pd.DataFrame:
     """One row per point of each run's curve (its early and final diagnostics included, those without
     a test): success and direct reach in % (the corners and ``best`` discounted, as in the tables),
     mean steps, the actor's saturated share and action spread, whether it acts as a constant, the
@@ -28,15 +29,15 @@ def curve_table(records: dict[str, list[dict]], best: tuple[float, float] | None
     rows = []
     for name, runs in records.items():
         for record in runs:
-            diagnostics = record.get("diagnostics") or {}
+            diagnostics = record.diagnostics or {}
             if "curve" not in diagnostics:
                 continue
             points = [diagnostics["early"], *diagnostics["curve"]]
-            final = {**diagnostics["final"], **record["tests"][0],
-                     "training_wall_time": record.get("training_wall_time")}
+            final = {**diagnostics["final"], **record.tests[0].to_dict(),
+                     "training_wall_time": record.training_wall_time}
             for point in [*points, final]:
                 reach = direct_reach(point, constants) if "episode_steps" in point else None
-                rows.append({"experiment": name, "label": record["label"], "run": record["run"], "step": point["step"],
+                rows.append({"experiment": name, "label": record.label, "run": record.run, "step": point["step"],
                              "success": 100 * point["success_rate"] if "success_rate" in point else np.nan,
                              "mean steps": point.get("mean_steps", np.nan),
                              "direct reach": 100 * reach[0] if reach else np.nan,
@@ -144,16 +145,16 @@ def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 
     return "; ".join(parts) + "." if parts else "No runs yet."
 
 
-def saturation_sentence(thesis_records: dict[str, list[dict]], curves: pd.DataFrame) -> str:
+def saturation_sentence(thesis_records: dict[str, list[RunRecord]], curves: pd.DataFrame) -> str:
     """The final saturated share and action spread of the thesis' end-to-end runs (``thesis_records``,
     where their records are diagnosed) beside those of each experiment of ``curves``."""
     parts = []
     for runs in thesis_records.values():
-        final = [r["diagnostics"]["final"] for r in runs
-                 if (r.get("diagnostics") or {}).get("final", {}).get("action_spread") is not None]
+        final = [r.diagnostics["final"] for r in runs
+                 if (r.diagnostics or {}).get("final", {}).get("action_spread") is not None]
         if not runs:
             continue
-        label = runs[0]["label"]
+        label = runs[0].label
         if not final:
             parts.append(f"{label}: its records predate the diagnostics")
             continue

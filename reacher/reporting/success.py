@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from reacher.experiments import EXPERIMENTS, load_records, run_specs, scores_table
+from reacher.experiments import EXPERIMENTS, RunRecord, load_records, run_specs, scores_table
 from reacher.learning.evaluation import CORNERS, direct_reach, matching_corner, reference_outcomes
 from reacher.profiles import Profile, get_profile
 from reacher.reporting import thesis
@@ -70,13 +70,13 @@ def our_protocol(name: str, profile: Profile, device: str = "cpu", done: int | N
     return f"{c['tests']} tests × {c['test_episodes']} episodes"
 
 
-def best_constant(references: dict[str, list[dict]]) -> tuple[float, float] | None:
+def best_constant(references: dict[str, list[RunRecord]]) -> tuple[float, float] | None:
     """The best constant action of the reference records (None without them)."""
     records = references.get("reference_constant") or []
-    return tuple(float(a) for a in records[0]["action"]) if records else None
+    return tuple(float(a) for a in records[0].extra["action"]) if records else None
 
 
-def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | None = None) -> pd.DataFrame:
+def marked_scores(records: dict[str, list[RunRecord]], best: tuple[float, float] | None = None) -> pd.DataFrame:
     """:func:`reacher.experiments.scores_table` with, per test, the corner whose constant action it
     scored (``corner``: its label, ``""`` for none, None where not checked: a reacher other than the
     planar dynamics) and its direct reach (``direct reach``, NaN where the record does not keep each
@@ -86,15 +86,15 @@ def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | No
     corners, reach, constant, best_steps = [], [], [], []
     for _name, runs in records.items():
         for record in runs:
-            planar = record["config"].get("env_id", PLANAR) in PLANAR_DYNAMICS
-            final = (record.get("diagnostics") or {}).get("final", {})
-            for test in record["tests"]:
+            planar = record.config.get("env_id", PLANAR) in PLANAR_DYNAMICS
+            final = (record.diagnostics or {}).get("final", {})
+            for test in record.tests:
                 constant.append(final.get("constant"))
-                best_steps.append(float(reference_outcomes(test["episodes"], test["test_seed"], tuple(best))[0].mean())
+                best_steps.append(float(reference_outcomes(test.episodes, test.test_seed, tuple(best))[0].mean())
                                   if planar and best is not None else float("nan"))
-                corner = matching_corner(test) if planar else None
+                corner = matching_corner(test.to_dict()) if planar else None
                 corners.append((corner_label(corner) if corner else "") if planar else None)
-                measured = direct_reach(test, constants) if planar else None
+                measured = direct_reach(test.to_dict(), constants) if planar else None
                 reach.append(100 * measured[0] if measured else float("nan"))
     return scores.assign(corner=pd.Series(corners, index=scores.index, dtype=object),
                          **{"direct reach": pd.Series(reach, index=scores.index, dtype=float),
@@ -102,7 +102,7 @@ def marked_scores(records: dict[str, list[dict]], best: tuple[float, float] | No
                             SAME_EPISODES_COLUMN: pd.Series(best_steps, index=scores.index, dtype=float)})
 
 
-def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
+def reference_scores(references: dict[str, list[RunRecord]]) -> pd.DataFrame:
     """:func:`marked_scores` of the reference policies, and the four corners as rows of their own,
     played on the same test episodes as the uniformly random policy's record."""
     best = best_constant(references)
@@ -111,12 +111,12 @@ def reference_scores(references: dict[str, list[dict]]) -> pd.DataFrame:
     rows = []
     for corner in CORNERS:
         for record in random_runs:
-            for test in record["tests"]:
-                steps, successes = reference_outcomes(test["episodes"], test["test_seed"], corner)
+            for test in record.tests:
+                steps, successes = reference_outcomes(test.episodes, test.test_seed, corner)
                 outcome = {"episode_steps": steps.tolist(), "episode_successes": successes.tolist()}
-                reach = direct_reach({**test, **outcome}, CORNERS + ((best,) if best else ()))
-                rows.append({"experiment": "corner", "label": corner_label(corner), "run": 0, "seed": record["seed"],
-                             "test": test["test"], "test_seed": test["test_seed"], "episodes": test["episodes"],
+                reach = direct_reach({**test.to_dict(), **outcome}, CORNERS + ((best,) if best else ()))
+                rows.append({"experiment": "corner", "label": corner_label(corner), "run": 0, "seed": record.seed,
+                             "test": test.test, "test_seed": test.test_seed, "episodes": test.episodes,
                              "success_rate": float(successes.mean()), "mean_steps": float(steps.mean()),
                              "mean_return": float("nan"), "corner": corner_label(corner),
                              "direct reach": 100 * reach[0] if reach else float("nan"), "constant": True})
@@ -295,14 +295,14 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
     return table.assign(reaches=[reaches(row) for _, row in table.iterrows()])
 
 
-def success_table(records: dict[str, list[dict]], references: dict[str, list[dict]], profile: Profile,
+def success_table(records: dict[str, list[RunRecord]], references: dict[str, list[RunRecord]], profile: Profile,
                   thesis: pd.DataFrame | None = None, device: str = "cpu") -> pd.DataFrame:
     """A success-rate table: one row per label of ``records`` (experiment name → its runs; a name
     without runs yet is a row with n = 0 and the verdict "no runs yet") beside the thesis' row
     (``thesis``: ``experiment``, its numbers, ``protocol``), then the reference policies of
     ``references`` and the four corners as rows, each with its protocol, corner runs,
     direct reach and verdict (:func:`with_verdicts`)."""
-    protocols = {record["label"]: our_protocol(name, profile, device, len(runs)) for name, runs in records.items()
+    protocols = {record.label: our_protocol(name, profile, device, len(runs)) for name, runs in records.items()
                  for record in runs}
     reference_protocol = {EXPERIMENTS[name].label: our_protocol(name, profile) for name in references}
     if "reference_random" in references:
@@ -354,7 +354,7 @@ __all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_
            "reference_scores", "score_summary", "success_table", "verdict", "with_verdicts"]
 
 
-def mujoco_check_table(records: dict[str, list[dict]], sources: dict[str, str],
+def mujoco_check_table(records: dict[str, list[RunRecord]], sources: dict[str, str],
                        random_return: float) -> tuple[pd.DataFrame, str]:
     """The external check on Gymnasium's MuJoCo reacher: each implementation's mean test return
     over its runs (``records``: experiment name → runs; ``sources``: name → what it is), with the
@@ -362,13 +362,13 @@ def mujoco_check_table(records: dict[str, list[dict]], sources: dict[str, str],
     (:data:`reacher.reporting.thesis.PUBLISHED_MUJOCO_REACHER`); and each run's return in words."""
     rows, per_run = [], []
     for name, source in sources.items():
-        returns = np.array([record["tests"][0]["mean_return"] for record in records.get(name, [])])
+        returns = np.array([record.tests[0].mean_return for record in records.get(name, [])])
         if not len(returns):
             continue
         kind, low, high = interval(returns)
         spread = f"; {kind} {low:.2f} … {high:.2f}" if len(returns) > 1 else ""
         rows.append({"source": f"{source} ({len(returns)} run{'s' * (len(returns) > 1)}, mean{spread})",
-                     "environment": "Reacher-v5", "steps": f"{records[name][0]['config']['steps']:,}".replace(",", " "),
+                     "environment": "Reacher-v5", "steps": f"{records[name][0].config['steps']:,}".replace(",", " "),
                      "return": float(returns.mean()), "±": float(returns.std(ddof=1)) if len(returns) > 1 else None})
         per_run.append(f"{source}: {', '.join(f'{r:.2f}' for r in returns)}")
     rows.append({"source": "uniformly random policy", "environment": "Reacher-v5", "steps": "0",

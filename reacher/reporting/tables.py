@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from reacher import paths
+from reacher.experiments.records import RunRecord
 from reacher.experiments.sections import Section
 from reacher.reporting import thesis
 from reacher.paths import write_atomic
@@ -85,16 +86,16 @@ def bootstrap_interval(values: np.ndarray | list[float], confidence: float = 0.9
     return float(low), float(high)
 
 
-def diagnosed_runs(records: dict[str, list[dict]]) -> pd.DataFrame:
+def diagnosed_runs(records: dict[str, list[RunRecord]]) -> pd.DataFrame:
     """One row per DDPG run with its test score and the diagnostics of its actor and critic early
     in training and at its end (:func:`reacher.learning.algorithms.diagnostics.policy_diagnostics`)."""
     rows = []
     for name, runs in records.items():
         for record in runs:
-            early, final = record["diagnostics"]["early"], record["diagnostics"]["final"]
-            test = record["tests"][0]
-            rows.append({"experiment": name, "variant": record["config"]["method"], "cell": record["label"],
-                         "seed": record["seed"], "success_rate": test["success_rate"], "mean_steps": test["mean_steps"],
+            early, final = record.diagnostics["early"], record.diagnostics["final"]
+            test = record.tests[0]
+            rows.append({"experiment": name, "variant": record.config["method"], "cell": record.label,
+                         "seed": record.seed, "success_rate": test.success_rate, "mean_steps": test.mean_steps,
                          "early step": early["step"], "early agreement": early["sign_agreement"],
                          "early at corner": early["at_corner"], "agreement": final["sign_agreement"],
                          "at corner": final["at_corner"], "corner share": final["corner_share"],
@@ -119,21 +120,22 @@ def ablation_summary(runs: pd.DataFrame) -> pd.DataFrame:
     }).reset_index()
 
 
-def pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+def pretraining_table(records: dict[str, list[RunRecord]]) -> pd.DataFrame:
     """One row per pretraining run: its model, held-out errors (angles in degrees on the circle,
     the target as a share of the arm's reach, the autoencoder's reconstruction MSE), last losses,
     batches per second and training time."""
     rows = []
     for _name, runs in records.items():
         for record in runs:
-            errors = record["errors"]
-            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
-            rows.append({"model": record["label"], "run": record["run"], "kind": record["config"]["kind"],
-                         "batches": record["config"]["batches"], "shoulder error °": errors["shoulder_error_deg"],
+            errors = record.extra["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record.extra["losses"].items() if k != "batch"}
+            rows.append({"model": record.label, "run": record.run, "kind": record.config["kind"],
+                         "batches": record.config["batches"], "shoulder error °": errors["shoulder_error_deg"],
                          "elbow error °": errors["elbow_error_deg"],
                          "target error (reach)": errors["target_error_reach"],
                          "reconstruction MSE": errors.get("reconstruction_mse", float("nan")), **losses,
-                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+                         "batches/s": record.extra["batches_per_second"],
+                         "training min": record.training_wall_time / 60})
     return pd.DataFrame(rows)
 
 
@@ -148,29 +150,30 @@ PIXEL_ERRORS: dict[str, str] = {
 as table columns, each error beside its learnt-nothing yardstick."""
 
 
-def pixel_pretraining_table(records: dict[str, list[dict]]) -> pd.DataFrame:
+def pixel_pretraining_table(records: dict[str, list[RunRecord]]) -> pd.DataFrame:
     """One row per pretraining run of a pixel-only model: its held-out errors (:data:`PIXEL_ERRORS`;
     empty where the model has no such error), last losses, batches per second and training time."""
     rows = []
     for runs in records.values():
         for record in runs:
-            errors = record["errors"]
-            losses = {f"final {k} loss": v[-1] for k, v in record["losses"].items() if k != "batch"}
-            rows.append({"model": record["label"], "run": record["run"], "memory": record["memory"],
-                         "batches": record["config"]["batches"],
+            errors = record.extra["errors"]
+            losses = {f"final {k} loss": v[-1] for k, v in record.extra["losses"].items() if k != "batch"}
+            rows.append({"model": record.label, "run": record.run, "memory": record.extra["memory"],
+                         "batches": record.config["batches"],
                          **{column: errors.get(key, float("nan")) for key, column in PIXEL_ERRORS.items()}, **losses,
-                         "batches/s": record["batches_per_second"], "training min": record["training_wall_time"] / 60})
+                         "batches/s": record.extra["batches_per_second"],
+                         "training min": record.training_wall_time / 60})
     return pd.DataFrame(rows)
 
 
-def corner_of_each_run(records: list[dict],
+def corner_of_each_run(records: list[RunRecord],
                        env_id: str = "reacher/PlanarReacher-v0") -> list[tuple[float, float] | None]:
     """For each run, the corner of the action square whose constant action scored exactly what
     its actor scored on its first test's episodes (:func:`reacher.learning.evaluation.matching_corner`), or
     None: the score-based detector, which works for any actor, pixels included."""
     from reacher.learning.evaluation import matching_corner
 
-    return [matching_corner(record["tests"][0], env_id) for record in records]
+    return [matching_corner(record.tests[0].to_dict(), env_id) for record in records]
 
 
 EXACT_SPLITS: int = 200_000
@@ -212,7 +215,7 @@ def detectable_difference(a: np.ndarray | list[float], b: np.ndarray | list[floa
     return float((1.95996 + z) * pooled * np.sqrt(1 / len(a) + 1 / len(b)))
 
 
-def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFrame:
+def schedule_comparison(records: dict[tuple[str, str], list[RunRecord]]) -> pd.DataFrame:
     """The same variant's runs in two schedules side by side: ``records`` maps (variant label,
     schedule) to its runs, two schedules per variant, the first taken as the reference. Per row:
     n, success in % (mean, 95 % bootstrap interval), mean steps (mean, interval), the runs whose
@@ -221,8 +224,8 @@ def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFr
     would need to be found with 80 % power at these n."""
     rows, reference = [], {}
     for (variant, schedule), runs in records.items():
-        success = np.array([100 * r["tests"][0]["success_rate"] for r in runs])
-        steps = np.array([r["tests"][0]["mean_steps"] for r in runs])
+        success = np.array([100 * r.tests[0].success_rate for r in runs])
+        steps = np.array([r.tests[0].mean_steps for r in runs])
         corners = corner_of_each_run(runs)
         low, high = bootstrap_interval(success)
         steps_low, steps_high = bootstrap_interval(steps)
@@ -243,7 +246,7 @@ def schedule_comparison(records: dict[tuple[str, str], list[dict]]) -> pd.DataFr
     return pd.DataFrame(rows)
 
 
-def wall_time_table(records: dict[str, list[dict]], labels: dict[str, str], side_by_side: int) -> pd.DataFrame:
+def wall_time_table(records: dict[str, list[RunRecord]], labels: dict[str, str], side_by_side: int) -> pd.DataFrame:
     """tab:wallTimePhysicalStates from the runs' records: per experiment (``labels``: name → row) its
     workers, schedule and cores used (a lockstep run one, worker processes at most
     ``side_by_side``, the runs that shared the machine), the mean training wall time per run and its
@@ -253,8 +256,8 @@ def wall_time_table(records: dict[str, list[dict]], labels: dict[str, str], side
         runs = records.get(name) or []
         if not runs:
             continue
-        times = pd.Series([r["training_wall_time"] for r in runs])
-        config = runs[0]["config"]
+        times = pd.Series([r.training_wall_time for r in runs])
+        config = runs[0].config
         workers = config.get("workers", 1)
         lockstep = config["hyperparameters"].get("schedule") == "lockstep"
         rows.append({"experiment": label, "workers": workers,
@@ -273,7 +276,7 @@ def wall_time_table(records: dict[str, list[dict]], labels: dict[str, str], side
     return table
 
 
-def vae_convergence(pretraining: pd.DataFrame, vae_records: list[dict], vae: str, autoencoder: str, latent: int,
+def vae_convergence(pretraining: pd.DataFrame, vae_records: list[RunRecord], vae: str, autoencoder: str, latent: int,
                     batches: int) -> str:
     """Notebook 06's answer, in numbers, to whether the VAE converged: its held-out reconstruction
     error against the mean frame's, its active code units and KL per frame, and the batch at which
@@ -284,7 +287,7 @@ def vae_convergence(pretraining: pd.DataFrame, vae_records: list[dict], vae: str
     full = pretraining[pretraining["model"] == autoencoder]
     reconstruction, mean_frame = rows["reconstruction MSE"].to_numpy(), rows["mean frame's MSE"].to_numpy()
     pixels = 64 * 64  # the grey planar frame: the VAE's reconstruction term is the summed squared error
-    losses = [pd.DataFrame(r["losses"]) for r in vae_records]
+    losses = [pd.DataFrame(r.extra["losses"]) for r in vae_records]
     collapsed_at = [int(loss.loc[loss["kl"] < 0.01, "batch"].min()) if (loss["kl"] < 0.01).any() else None
                     for loss in losses]
     return (
