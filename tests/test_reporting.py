@@ -86,6 +86,10 @@ def test_a_rows_verdict_names_the_reference_level_before_the_thesis():
         "2 of 5 runs acting as a constant; above every corner's level; above the thesis'")
     assert verdict(row(3, 93.0, 92.0, 94.0, 0, constant=3), random, corners, 49.4, best) == (
         "every run acts as a constant")
+    # a count over the diagnosed runs only says so, and never reads as every run
+    partial = {**row(10, 90.0, 85.0, 95.0, 0, steps=150.0), CONSTANT_COLUMN: "2 of 2 diagnosed (8 not)"}
+    assert verdict(partial, random, corners, 49.4, best) == (
+        "2 of 10 runs acting as a constant (8 not diagnosed); above every corner's level; above the thesis'")
     assert verdict(row(3, 60.0, 50.0, 70.0, 0), random, corners, 60.0) == (
         "above every corner's level; the interval holds the thesis' mean")
     assert verdict(row(3, 28.0, 25.0, 30.0, 0), random, corners, None) == "between the corners' levels"
@@ -132,15 +136,18 @@ def test_marked_scores_find_corner_runs_by_score_and_say_where_the_direct_reach_
     records = {"spin": [run("spin", ConstantPolicy((1.0, -1.0)), 0, constant=True),
                         run("spin", JacobianPolicy(), 1, constant=False)],
                "reach": [run("reach", JacobianPolicy(), 2, constant=False)],
-               "old": [run("old", JacobianPolicy(), 3, keep_steps=False)]}  # "old" predates the diagnostics
+               "old": [run("old", JacobianPolicy(), 3, keep_steps=False)],  # "old" predates the diagnostics
+               "mixed": [run("mixed", ConstantPolicy((1.0, -1.0)), 4, constant=True),
+                         run("mixed", JacobianPolicy(), 5)]}
     scores = marked_scores(records)
-    assert list(scores["corner"]) == ["corner (+1, -1)", "", "", ""]
+    assert list(scores["corner"]) == ["corner (+1, -1)", "", "", "", "corner (+1, -1)", ""]
     assert scores.loc[0, "direct reach"] == 0.0 and scores.loc[2, "direct reach"] == 100.0
     table = score_summary(scores).set_index("experiment")
     assert table.loc["spin", "runs at a corner"] == "1 of 2" and table.loc["reach", "runs at a corner"] == "0 of 1"
     assert (table.loc["spin", "runs acting as a constant"] == "1 of 2"
             and table.loc["reach", "runs acting as a constant"] == "0 of 1")
     assert table.loc["old", "runs acting as a constant"] == "not diagnosed"
+    assert table.loc["mixed", "runs acting as a constant"] == "1 of 1 diagnosed (1 not)"
     assert table.loc["reach", "direct reach"] == 100.0 and table.loc["old", "direct reach"] == NOT_RECORDED
     assert table.loc["spin", "direct reach"] == pytest.approx(50.0)
     raw = raw_scores_table(scores).set_index("experiment")

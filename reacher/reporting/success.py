@@ -9,6 +9,8 @@ for actors on pixels as well as on states.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 
@@ -28,8 +30,9 @@ RANDOM_LABEL = EXPERIMENTS["reference_random"].label
 CONSTANT_LABEL = EXPERIMENTS["reference_constant"].label
 CONSTANT_COLUMN = "runs acting as a constant"
 """The column that counts the runs whose actor acts as one constant action (any, not only a
-corner: its final diagnostics' action spread across the probe states is ≈ 0), "not diagnosed"
-where a run's record predates those diagnostics."""
+corner: its final diagnostics' action spread across the probe states is ≈ 0): "k of n", or "k of m
+diagnosed (u not)" where u of its runs' records predate those diagnostics, "not diagnosed" where all
+do (:func:`constant_count` reads it)."""
 SAME_EPISODES_COLUMN = "best constant's mean steps (same episodes)"
 """The best constant action's mean steps on a row's own test episodes: what its verdict and its
 reach compare the row's mean steps with (the reference row's are measured on other episodes)."""
@@ -157,8 +160,11 @@ def score_summary(scores: pd.DataFrame, thesis: pd.DataFrame | None = None,
                 row["runs at a corner"] = f"{int(at_corner.sum())} of {len(at_corner)}"
             if "constant" in group and group["experiment"].iloc[0] != "corner":
                 constant = group.groupby("run")["constant"].first()
-                row[CONSTANT_COLUMN] = ("not diagnosed" if constant.isna().any()
-                                        else f"{int(constant.astype(bool).sum())} of {len(constant)}")
+                diagnosed = constant.dropna().astype(bool)
+                undiagnosed = len(constant) - len(diagnosed)
+                row[CONSTANT_COLUMN] = ("not diagnosed" if diagnosed.empty else
+                                        f"{int(diagnosed.sum())} of {len(diagnosed)}"
+                                        + (f" diagnosed ({undiagnosed} not)" if undiagnosed else ""))
             if SAME_EPISODES_COLUMN in group and group[SAME_EPISODES_COLUMN].notna().all():
                 row[SAME_EPISODES_COLUMN] = group[SAME_EPISODES_COLUMN].mean()
             reach = group["direct reach"].dropna()
@@ -187,6 +193,21 @@ def corner_count(runs_at_a_corner: object) -> tuple[int, int] | None:
     """A row's ``runs at a corner`` ("k of n") as (k, n); None where it is no count ("not checked", empty)."""
     at_corner, _, of = str(runs_at_a_corner).partition(" of ")
     return (int(at_corner), int(of)) if at_corner.isdigit() and of.isdigit() else None
+
+
+def constant_count(runs_acting_as_a_constant: object) -> tuple[int, int, int] | None:
+    """A row's :data:`CONSTANT_COLUMN` as (constant runs, runs diagnosed, runs not diagnosed); None where
+    it is no count ("not diagnosed", empty)."""
+    match = re.fullmatch(r"(\d+) of (\d+)(?: diagnosed \((\d+) not\))?", str(runs_acting_as_a_constant))
+    return None if match is None else (int(match[1]), int(match[2]), int(match[3] or 0))
+
+
+def constant_caveat(count: tuple[int, int, int]) -> str:
+    """What a verdict says of a row's constant runs (:func:`constant_count`'s count), those not
+    diagnosed named, so that a partial count does not read as the whole."""
+    k, diagnosed, undiagnosed = count
+    return (f"{k} of {diagnosed + undiagnosed} runs acting as a constant"
+            + (f" ({undiagnosed} not diagnosed)" if undiagnosed else ""))
 
 
 def every_run_at_a_corner(runs_at_a_corner: object) -> bool:
@@ -223,14 +244,14 @@ def verdict(row: pd.Series | dict, random: tuple[float, float, float] | None, co
     single = "one run, no interval: " if n == 1 else ""
     beside = f" ({row['mean']:.0f} % against the thesis' {thesis_mean:.0f} %)" if single and has_thesis else ""
     corner_runs = corner_count(row.get("runs at a corner", ""))
-    constant_runs = corner_count(row.get(CONSTANT_COLUMN, ""))
+    constant_runs = constant_count(row.get(CONSTANT_COLUMN, ""))
     if corner_runs is not None and corner_runs[0] == corner_runs[1]:
         return single + ("its actor is a corner's constant action" if n == 1 else "every run at a corner") + beside
-    if constant_runs is not None and constant_runs[0] == constant_runs[1]:
+    if constant_runs is not None and constant_runs[0] == constant_runs[1] and not constant_runs[2]:
         return single + ("its actor acts as one constant action" if n == 1 else "every run acts as a constant") + beside
-    caveats = [f"{k} of {m} runs {what}"
-               for count, what in ((corner_runs, "at a corner"), (constant_runs, "acting as a constant"))
-               if count is not None and count[0] for k, m in [count]]
+    caveats = [f"{corner_runs[0]} of {corner_runs[1]} runs at a corner"] if corner_runs and corner_runs[0] else []
+    if constant_runs and constant_runs[0]:
+        caveats.append(constant_caveat(constant_runs))
     single += "".join(f"{caveat}; " for caveat in caveats)
     if random is not None and low <= random[2] and random[1] <= high:
         return single + "at the random policy's level" + beside
@@ -283,9 +304,9 @@ def reach_verdicts(table: pd.DataFrame) -> pd.DataFrame:
             misses.append("its corners not checked")
         elif count[0]:
             misses.append(f"{row['runs at a corner']} runs at a corner")
-        constant = corner_count(row.get(CONSTANT_COLUMN, ""))
+        constant = constant_count(row.get(CONSTANT_COLUMN, ""))
         if constant is not None and constant[0]:
-            misses.append(f"{row[CONSTANT_COLUMN]} runs acting as a constant")
+            misses.append(constant_caveat(constant))
         own = row.get(SAME_EPISODES_COLUMN, np.nan)
         level = own if not pd.isna(own) else best  # on the row's own episodes where measured
         if row["mean steps"] >= level:
@@ -349,7 +370,8 @@ def raw_scores_table(scores: pd.DataFrame, thesis_table: pd.DataFrame | None = N
 
 
 __all__ = ["CONSTANT_COLUMN", "CONSTANT_LABEL", "MARK", "NOT_RECORDED", "PLANAR_DYNAMICS", "REFERENCES",
-           "SAME_EPISODES_COLUMN", "best_constant", "corner_count", "corner_label", "every_run_at_a_corner",
+           "SAME_EPISODES_COLUMN", "best_constant", "constant_caveat", "constant_count", "corner_count", "corner_label",
+           "every_run_at_a_corner",
            "interval", "marked_scores", "our_protocol", "raw_scores_table", "reach_verdicts", "reference_levels",
            "reference_scores", "score_summary", "success_table", "verdict", "with_verdicts"]
 
