@@ -64,11 +64,14 @@ def results_block(root: Path | None = None) -> str:
     end_to_end = root / "results" / "quick" / "tables" / "experimentsEndToEnd.csv"
     if end_to_end.exists():
         frame = pd.read_csv(end_to_end)
-        corners = int((frame["runs at a corner"].astype(str).str.split(" of ").str[0].replace("not checked", "0")
+        # the learned rows only: the reference rows (the corners among them) are no runs of ours
+        learned = frame[(frame["verdict"] != "reference") & (frame["n"] > 0)]
+        corners = int((learned["runs at a corner"].astype(str).str.split(" of ").str[0].replace("not checked", "0")
                        .astype(int) > 0).sum())
         lines += [f"End to end from pixels at quick "
                   f"([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
-                  f"{corners} of {len(frame)} rows have runs acting as a corner's constant action.", ""]
+                  f"{corners} of the {len(learned)} learned rows with runs have runs acting as a corner's "
+                  "constant action.", ""]
     reproduce = root / "results" / "quick" / "reproduce_time.json"
     if reproduce.exists():
         lines += [reproduce_sentence(json.loads(reproduce.read_text())), ""]
