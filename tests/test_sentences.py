@@ -113,3 +113,41 @@ def test_the_mujoco_check_table_averages_each_implementations_runs():
     assert table.loc[table["source"] == "uniformly random policy", "return"].item() == -42.5
     assert len(table) == 3 + len(thesis.PUBLISHED_MUJOCO_REACHER)
     assert per_run.startswith("Per run: our DDPG baseline: " + ", ".join(f"{r:.2f}" for r in ours))
+
+
+def test_the_curve_sentences_count_constant_actors_over_the_diagnosed_runs_and_name_the_rest():
+    """Crafted rows: a learner whose runs are partly diagnosed says how many are not, one whose
+    first reach is in its curve gives that step, and the thesis' runs without diagnostics say so."""
+    import pandas as pd
+
+    from reacher.experiments import RunRecord
+    from reacher.reporting.curves import first_reach, reach_sentences, saturation_sentence
+    from reacher.reporting.success import CONSTANT_COLUMN
+
+    table = pd.DataFrame([
+        {"experiment": "A", "n": 3, "verdict": "x", "mean steps": 420.0, CONSTANT_COLUMN: "1 of 2 diagnosed (1 not)",
+         "reaches": "does not reach"},
+        {"experiment": "B", "n": 1, "verdict": "x", "mean steps": 90.0, CONSTANT_COLUMN: "not diagnosed",
+         "reaches": "reaches"},
+        {"experiment": "ref", "n": 5, "verdict": "reference", "mean steps": 366.0, CONSTANT_COLUMN: "", "reaches": ""}])
+    curves = pd.DataFrame({"label": ["B", "B"], "run": [0, 0], "step": [1000, 2000], "direct reach": [40.0, 80.0],
+                           "mean steps": [300.0, 90.0], "training wall time": [60.0, 120.0]})
+    sentence = reach_sentences(table, first_reach(curves))
+    assert ("A (n = 3): no learning curve; final mean steps 420, 1 of 3 runs acting as a constant "
+            "(1 not diagnosed)") in sentence
+    assert "B (n = 1): 1 of 1 runs reach" in sentence and "the first after 2,000 steps" in sentence
+    assert "its runs not diagnosed for a constant actor; reaches" in sentence and "ref" not in sentence
+
+    def record(run: int, final: dict | None) -> RunRecord:
+        return RunRecord.from_dict({"experiment": "t", "label": "thesis row", "run": run, "seed": run, "key": "k",
+                                    "profile": "smoke", "config": {}, "versions": {}, "git_commit": None,
+                                    "git_dirty": None, "device": "cpu", "machine": {}, "started": 0.0,
+                                    "wall_time": 1.0, "tests": [],
+                                    **({"diagnostics": {"final": final}} if final else {})})
+
+    final = {"saturated_share": 1.0, "action_spread": 0.0, "constant": True}
+    empty = pd.DataFrame(columns=["label", "run", "step", "saturated share", "action spread", "constant"])
+    assert saturation_sentence({"t": [record(0, final), record(1, None)]}, empty) == (
+        "Final actors (means over runs): thesis row: saturated share 1.00, spread 0.000, 1 of 1 acting as a "
+        "constant (1 not diagnosed).")
+    assert "its records predate the diagnostics" in saturation_sentence({"t": [record(0, None)]}, empty)

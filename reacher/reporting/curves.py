@@ -122,7 +122,7 @@ def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 
     table; references left out): how many of its runs reach by :func:`first_reach`'s measure, from
     which step, or its best direct reach where none does; its final mean steps, its runs acting as
     a constant and whether it reaches by the table's measure."""
-    from reacher.reporting.success import CONSTANT_COLUMN
+    from reacher.reporting.success import CONSTANT_COLUMN, constant_caveat, constant_count
 
     parts = []
     for _, row in table[table["verdict"] != "reference"].iterrows():
@@ -140,8 +140,10 @@ def reach_sentences(table: pd.DataFrame, reached: pd.DataFrame, direct: float = 
             curve = (f"none of {len(runs)} runs reaches (direct reach ≥ {direct:g} %, mean steps ≤ {steps:g}); "
                      f"the best direct reach {runs['best direct reach'].max():.1f} % by step "
                      f"{int(runs['last step tested'].max()):,}")
+        count = constant_count(row.get(CONSTANT_COLUMN, ""))
+        constant = constant_caveat(count) if count else "its runs not diagnosed for a constant actor"
         parts.append(f"{label} (n = {row['n']}): {curve}; final mean steps {row['mean steps']:.0f}, "
-                     f"{row[CONSTANT_COLUMN] or 'not diagnosed'} acting as a constant; {row['reaches']}")
+                     f"{constant}; {row['reaches']}")
     return "; ".join(parts) + "." if parts else "No runs yet."
 
 
@@ -160,7 +162,8 @@ def saturation_sentence(thesis_records: dict[str, list[RunRecord]], curves: pd.D
             continue
         parts.append(f"{label}: saturated share {np.mean([d['saturated_share'] for d in final]):.2f}, spread "
                      f"{np.mean([d['action_spread'] for d in final]):.3f}, "
-                     f"{sum(d['constant'] for d in final)} of {len(final)} acting as a constant")
+                     f"{sum(d['constant'] for d in final)} of {len(final)} acting as a constant"
+                     + (f" ({len(runs) - len(final)} not diagnosed)" if len(final) < len(runs) else ""))
     last = curves.sort_values("step").groupby(["label", "run"], sort=False).tail(1)
     for label, group in last.groupby("label", sort=False):
         parts.append(f"{label}: saturated share {group['saturated share'].mean():.2f}, spread "
