@@ -338,12 +338,15 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
     "reconstruction_weight": 100.0,
     # a keypoint update costs ~25 ms at batch 128 and three times that at 256 (the softmax over the maps)
     "batch_size": 128,
+    # the budget is counted in steps, and twice the updates learnt more from them: seed 0 with 4, 61 % / 425
+    # mean steps at 150 000 steps and 67 % / 362 at 200 000, against 47 % / 558 at 150 000 with 2
+    "updates_per_step": 4,
 }
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
 VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
-    "updates_per_step": "measured on this CPU; FastTD3 2–8",
+    "updates_per_step": "measured on this CPU; FastTD3 2–8; from frames 4, measured against 2 (seed 0, 150 000 steps)",
     "batch_size": "measured on this CPU (FastTD3: 32 768 on a GPU)",
     "replay_size": "ours (200 000 transitions: every step of a 10-minute run)",
     "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)",
