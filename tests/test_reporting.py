@@ -231,6 +231,30 @@ def test_the_readmes_results_block_is_what_the_committed_tables_give():
         readme_with_block("# a README without markers", block)
 
 
+def test_the_readmes_pixel_sentence_names_the_best_row_and_judges_its_mean_by_the_bar():
+    """The row with the fewest mean steps among those with runs is named, with its best constant;
+    a mean that misses either half of the bar is said to miss it."""
+    from reacher.reporting.readme import pixel_learner_sentence
+
+    column = "best constant's mean steps (same episodes)"
+    frame = pd.DataFrame([
+        {"experiment": "none yet", "n": 0, "mean": np.nan, "direct reach": np.nan, "mean steps": np.nan,
+         column: np.nan},
+        {"experiment": "near", "n": 1, "mean": 70.0, "direct reach": 67.9, "mean steps": 328.8, column: 430.7},
+        {"experiment": "far", "n": 2, "mean": 56.5, "direct reach": 50.8, "mean steps": 467.5, column: 401.5},
+        {"experiment": "Jacobian controller", "n": 5, "mean": 100.0, "direct reach": 100.0, "mean steps": 58.7,
+         column: 390.0}])
+    frame["verdict"] = ["no runs yet", "one run", "no better than the best constant action", "reference"]
+    sentence = pixel_learner_sentence(frame, "t.csv")
+    assert "near, 1 run, 70.0 % success, direct reach 67.9 %, 329 mean steps" in sentence
+    assert "(the best constant action 431 on the same episodes)" in sentence and "misses" in sentence
+    frame.loc[1, ["direct reach", "mean steps"]] = [75.0, 150.0]
+    assert "its mean meets" in pixel_learner_sentence(frame, "t.csv")
+    frame.loc[1, "direct reach"] = 69.0  # steps under the bar, direct reach not
+    assert "misses" in pixel_learner_sentence(frame, "t.csv")
+    assert "No learner" in pixel_learner_sentence(frame.iloc[[0, 3]], "t.csv")
+
+
 def test_a_measured_table_is_read_as_committed_unless_remeasured(tmp_path, monkeypatch):
     """A machine-dependent table is measured once and saved with its machine; after that a plain run
     reads it and leaves the file's bytes as they were; ``remeasure`` measures it anew."""

@@ -48,6 +48,27 @@ def reproduce_sentence(measured: dict) -> str:
                + (" …" if len(changed) > 5 else "") + "."))
 
 
+PIXEL_BAR = "direct reach ≥ 70 % and mean steps ≤ 200"
+"""What each of 3 seeds of a learner from pixels must show for it to reach (the best constant action
+takes 343–431 mean steps on the runs' episodes, the Jacobian controller 59)."""
+
+
+def pixel_learner_sentence(frame: pd.DataFrame, table: str) -> str:
+    """The pixel learners' row with the fewest mean steps (``experimentsPixelLearner``), beside the
+    best constant action on the same episodes and :data:`PIXEL_BAR`."""
+    learned = frame[(frame["verdict"] != "reference") & (frame["n"] > 0)]  # the Jacobian controller is no learner
+    if learned.empty:
+        return f"No learner from pixels alone has runs at quick yet ([`{table}`]({table}))."
+    best = learned.loc[learned["mean steps"].idxmin()]
+    constant = best["best constant's mean steps (same episodes)"]
+    meets = best["direct reach"] >= 70 and best["mean steps"] <= 200
+    return (f"The best learner from pixels alone at quick ([`{table}`]({table})): {best['experiment']}, "
+            f"{int(best['n'])} run{'s' if best['n'] != 1 else ''}, {best['mean']:.1f} % success, direct reach "
+            f"{best['direct reach']:.1f} %, {best['mean steps']:.0f} mean steps (the best constant action "
+            f"{constant:.0f} on the same episodes); its mean {'meets' if meets else 'misses'} the bar of "
+            f"{PIXEL_BAR}, which each of 3 seeds must meet.")
+
+
 def results_block(root: Path | None = None) -> str:
     """The block's Markdown, from ``results/full/tables/experimentsPhysicalStates.csv``, the quick
     end-to-end table, the fresh clone's reproduce time and the time-to-reach benchmark, each named
@@ -72,6 +93,9 @@ def results_block(root: Path | None = None) -> str:
                   f"([`{end_to_end.relative_to(root)}`]({end_to_end.relative_to(root)})): "
                   f"{corners} of the {len(learned)} learned rows with runs have runs acting as a corner's "
                   "constant action.", ""]
+    pixel = root / "results" / "quick" / "tables" / "experimentsPixelLearner.csv"
+    if pixel.exists():
+        lines += [pixel_learner_sentence(pd.read_csv(pixel), str(pixel.relative_to(root))), ""]
     reproduce = root / "results" / "quick" / "reproduce_time.json"
     if reproduce.exists():
         lines += [reproduce_sentence(json.loads(reproduce.read_text())), ""]
