@@ -75,7 +75,7 @@ class ConvFront(nn.Module):
         # One layout whatever came in: with one channel, a uint8 and a float frame give strides that
         # differ in the size-1 dimension only, yet oneDNN takes another convolution kernel for each (on
         # AVX-512, results 2e-10 apart that Adam grew to 6e-4 in 300 steps of the lockstep test). Channels
-        # last, the frames' own layout: a forward and backward pass 2.7 times faster than channels first
+        # last, the frames' own layout: a forward and backward pass 2.3–2.8 times faster than channels first
         # on this CPU (bench/bench_pixel_learner.py).
         features = self.net(x.clone(memory_format=torch.channels_last))
         return features[0] if single else features
