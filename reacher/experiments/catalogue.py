@@ -187,8 +187,9 @@ for _method, _label in SHARED_ENDTOEND.items():
 EXPERIMENTS["endtoend_vectorised_ddpg_utd4"] = Experiment(
     "endtoend_vectorised_ddpg_utd4", "end-to-end vectorised DDPG (32 arms, keypoint encoder, 4 updates a vector step)",
     "vectorised_ddpg", PIXELS, PIXEL_BEYOND, hyperparameters=tuple(VECTOR_PIXEL_LEARNER.items()), budget="pixel_vector")
-EXPERIMENTS["endtoend_vectorised_ddpg"] = Experiment(  # the learner's first values, its records kept under their key
-    "endtoend_vectorised_ddpg", "end-to-end vectorised DDPG (32 arms, keypoint encoder, 2 updates a vector step)",
+# the learner's first values (2 updates a vector step), its records kept under their key and their label
+EXPERIMENTS["endtoend_vectorised_ddpg"] = Experiment(
+    "endtoend_vectorised_ddpg", "end-to-end vectorised DDPG (32 arms, keypoint encoder)",
     "vectorised_ddpg", PIXELS, PIXEL_BEYOND, budget="pixel_vector",
     hyperparameters=tuple({**VECTOR_PIXEL_LEARNER, "updates_per_step": 2}.items()))
 PIXEL_ABLATION: dict[str, tuple[str, dict[str, Any]]] = {

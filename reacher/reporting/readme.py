@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from reacher import paths
+from reacher.reporting.curves import REACH_DIRECT, REACH_STEPS
 from reacher.reporting.time_to_reach import load_time_to_reach, time_to_reach_table
 
 BEGIN, END = "<!-- results:begin (python -m reacher.reporting.readme) -->", "<!-- results:end -->"
@@ -48,25 +49,27 @@ def reproduce_sentence(measured: dict) -> str:
                + (" …" if len(changed) > 5 else "") + "."))
 
 
-PIXEL_BAR = "direct reach ≥ 70 % and mean steps ≤ 200"
-"""What each of 3 seeds of a learner from pixels must show for it to reach (the best constant action
-takes 343–431 mean steps on the runs' episodes, the Jacobian controller 59)."""
+def _learned_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """A success table's rows of our learners with runs: not the reference policies (the corners, the
+    Jacobian controller), which are no runs of ours."""
+    return frame[(frame["verdict"] != "reference") & (frame["n"] > 0)]
 
 
 def pixel_learner_sentence(frame: pd.DataFrame, table: str) -> str:
     """The pixel learners' row with the fewest mean steps (``experimentsPixelLearner``), beside the
-    best constant action on the same episodes and :data:`PIXEL_BAR`."""
-    learned = frame[(frame["verdict"] != "reference") & (frame["n"] > 0)]  # the Jacobian controller is no learner
+    best constant action on the same episodes and the bar a run reaches by
+    (:data:`reacher.reporting.curves.REACH_DIRECT`, :data:`~reacher.reporting.curves.REACH_STEPS`)."""
+    learned = _learned_rows(frame)
     if learned.empty:
         return f"No learner from pixels alone has runs at quick yet ([`{table}`]({table}))."
     best = learned.loc[learned["mean steps"].idxmin()]
     constant = best["best constant's mean steps (same episodes)"]
-    meets = best["direct reach"] >= 70 and best["mean steps"] <= 200
+    meets = best["direct reach"] >= REACH_DIRECT and best["mean steps"] <= REACH_STEPS
     return (f"The best learner from pixels alone at quick ([`{table}`]({table})): {best['experiment']}, "
             f"{int(best['n'])} run{'s' if best['n'] != 1 else ''}, {best['mean']:.1f} % success, direct reach "
             f"{best['direct reach']:.1f} %, {best['mean steps']:.0f} mean steps (the best constant action "
             f"{constant:.0f} on the same episodes); its mean {'meets' if meets else 'misses'} the bar of "
-            f"{PIXEL_BAR}, which each of 3 seeds must meet.")
+            f"direct reach ≥ {REACH_DIRECT:g} % and mean steps ≤ {REACH_STEPS:g}, which each of 3 seeds must meet.")
 
 
 def results_block(root: Path | None = None) -> str:
@@ -85,8 +88,7 @@ def results_block(root: Path | None = None) -> str:
     end_to_end = root / "results" / "quick" / "tables" / "experimentsEndToEnd.csv"
     if end_to_end.exists():
         frame = pd.read_csv(end_to_end)
-        # the learned rows only: the reference rows (the corners among them) are no runs of ours
-        learned = frame[(frame["verdict"] != "reference") & (frame["n"] > 0)]
+        learned = _learned_rows(frame)
         corners = int((learned["runs at a corner"].astype(str).str.split(" of ").str[0].replace("not checked", "0")
                        .astype(int) > 0).sum())
         lines += [f"End to end from pixels at quick "
