@@ -5,8 +5,9 @@ The time is the training's CPU seconds in this one process on one torch thread: 
 a core to itself, whatever else the machine runs (the wall clock is kept beside it); the checks'
 own time is not counted, each stage's checkpoint load and save are. A learner that does not get
 there within ``--cap`` CPU seconds says so and gives its best check. Rows are appended to ``--out``
-as each (learner, seed) ends, so an interrupted benchmark goes on where it stopped; notebook 03
-draws the table and figure.
+as each (learner, seed) ends, each with the commit it ran at, so an interrupted benchmark goes on
+where it stopped; a file measured on another machine (cores, platform, torch) is refused, since
+its rows' ratios would mix machines. Notebook 03 draws the table and figure.
 
     .venv/bin/python bench/bench_time_to_reach.py --learners vectorised_ddpg ddpg --seeds 0 1 2 --cap 600
 
@@ -117,11 +118,21 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)  # one core, as the table says
     changes = {name: json.loads(value) for name, value in (setting.split("=", 1) for setting in args.set)}
-    rows = json.loads(args.out.read_text())["rows"] if args.out.exists() else []
+    saved = json.loads(args.out.read_text()) if args.out.exists() else {"rows": []}
+    rows = saved["rows"]
     done = {(row["learner"], row["seed"], json.dumps(row.get("changes", {}), sort_keys=True)) for row in rows}
+    # the table's ratios hold only between rows measured on one machine; each row names its own commit
     machine = {"cpu_count": os.cpu_count(), "platform": platform.platform(), "processor": platform.processor(),
-               "torch": torch.__version__, "git_commit": subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT,
-                                                                       capture_output=True, text=True).stdout.strip()}
+               "torch": torch.__version__}
+    if "machine" in saved:
+        differs = {key: (saved["machine"].get(key), value) for key, value in machine.items()
+                   if saved["machine"].get(key) != value}
+        if differs:
+            raise SystemExit(f"{args.out} was measured on another machine ({differs}: file's, this one's); "
+                             f"pass another --out to start a benchmark here")
+        # files written before rows named their commits kept one commit here, the latest invocation's
+        machine = {key: value for key, value in saved["machine"].items() if key != "git_commit"}
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT, capture_output=True, text=True).stdout.strip()
     with tempfile.TemporaryDirectory() as scratch:
         for learner in args.learners:
             for seed in args.seeds:
@@ -129,7 +140,7 @@ def main() -> None:
                     continue
                 started = time.time()
                 row = time_to_reach(learner, seed, args.cap, args.check or LEARNERS[learner][2], Path(scratch), changes)
-                rows.append({**row, "wall_seconds": time.time() - started})
+                rows.append({**row, "wall_seconds": time.time() - started, "git_commit": commit})
                 paths.write_atomic(args.out, json.dumps({"machine": machine, "criterion": {
                     "direct_reach": REACH_DIRECT, "mean_steps": REACH_STEPS, "test_episodes": TEST_EPISODES,
                     "test_seed": TEST_SEED}, "rows": rows}, indent=1) + "\n")
