@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from reacher.learning.algorithms.learner import Learner
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
@@ -34,7 +35,7 @@ from reacher.learning.replay import FrameReplayBuffer, ReplayBuffer
 from reacher.registry import make_env
 
 
-class DDPG:
+class DDPG(Learner):
     """The DDPG baseline on one environment.
 
     :param env_id: a registered Gymnasium id with Box observations and actions
@@ -43,25 +44,6 @@ class DDPG:
     :param device: torch device of networks and replay memory
     :param env_kwargs: passed to ``gymnasium.make``
     """
-
-    parallel = False
-    """Whether it trains several workers at once (the thesis' distributed and asynchronous variants)."""
-    in_thesis = True
-    """Whether the thesis has it (its ablation of the corner policies runs every variant that it has)."""
-    frames_only = False
-    """Whether it learns from frames only."""
-    default_overrides: dict[str, Any] = {}
-    """Its own values of :class:`reacher.profiles.Hyperparameters` (none: the thesis')."""
-
-    @classmethod
-    def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
-        """The devices a run can use: any."""
-        return ("cpu", "cuda")
-
-    @classmethod
-    def cores_for(cls, hp: Hyperparameters) -> int:
-        """The cores a run keeps busy: one."""
-        return 1
 
     def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
                  device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:

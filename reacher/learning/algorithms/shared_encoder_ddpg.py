@@ -35,6 +35,7 @@ import torch
 from tqdm.auto import tqdm
 
 from reacher.learning.algorithms.drq_ddpg import random_shift
+from reacher.learning.algorithms.learner import Learner
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.networks import (
@@ -48,7 +49,7 @@ TARGET_NOISE, TARGET_NOISE_CLIP = 0.2, 0.5
 """TD3's target policy smoothing (Fujimoto et al. 2018), with ``twin_critics``."""
 
 
-class SharedEncoderDDPG:
+class SharedEncoderDDPG(Learner):
     """DDPG from frames with one encoder shared by actor and critic (see the module's docstring).
 
     :param env_id: a registered Gymnasium id whose observations are uint8 frames (H, W, C)
@@ -59,18 +60,9 @@ class SharedEncoderDDPG:
     :param env_kwargs: passed to ``gymnasium.make``
     """
 
-    parallel = False
     in_thesis = False
     frames_only = True
     default_overrides = PIXEL_LEARNER
-
-    @classmethod
-    def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
-        return ("cpu", "cuda")
-
-    @classmethod
-    def cores_for(cls, hp: Hyperparameters) -> int:
-        return 1
 
     def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
                  device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:

@@ -34,6 +34,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from reacher.learning.algorithms.drq_ddpg import random_shift
+from reacher.learning.algorithms.learner import Learner
 from reacher.learning.checkpoints import load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.networks import (
@@ -50,7 +51,7 @@ TARGET_NOISE, TARGET_NOISE_CLIP, POLICY_DELAY = 0.2, 0.5, 2
 VECTOR_ENVIRONMENTS = ("reacher/PlanarReacher-v0", "reacher/PixelPlanarReacher-v0")
 
 
-class VectorisedDDPG:
+class VectorisedDDPG(Learner):
     """TD3-style DDPG on ``num_envs`` planar arms at once (see the module's docstring).
 
     :param env_id: ``reacher/PlanarReacher-v0`` (states) or ``reacher/PixelPlanarReacher-v0`` (frames)
@@ -61,18 +62,8 @@ class VectorisedDDPG:
     :param env_kwargs: passed to the vector environment (``background_noise``)
     """
 
-    parallel = False
     in_thesis = False
-    frames_only = False
     default_overrides = VECTOR_LEARNER
-
-    @classmethod
-    def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
-        return ("cpu", "cuda")
-
-    @classmethod
-    def cores_for(cls, hp: Hyperparameters) -> int:
-        return 1
 
     def __init__(self, env_id: str, hyperparameters: Hyperparameters = Hyperparameters(), seed: int = 0,
                  device: torch.device | str = "cpu", env_kwargs: dict | None = None) -> None:

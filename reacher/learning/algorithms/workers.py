@@ -25,6 +25,7 @@ import torch.multiprocessing as mp
 from torch import nn
 from tqdm.auto import tqdm
 
+from reacher.learning.algorithms.learner import Learner
 from reacher.learning.checkpoints import check_resumable, load_checkpoint, save_checkpoint
 from reacher.learning.episodes import Episode
 from reacher.learning.exploration import OrnsteinUhlenbeckNoise, performed_and_stored
@@ -268,7 +269,7 @@ def run_workers(name: str, worker: Callable, networks: SharedNetworks, env_id: s
     return records, elapsed()
 
 
-class ParallelDDPG:
+class ParallelDDPG(Learner):
     """What the distributed and the asynchronous variant share as classes: shared networks, the
     worker function (``worker``) run by :func:`run_workers` in the process schedule, and the
     lockstep body (``lockstep``) run by :func:`reacher.learning.algorithms.lockstep.run_lockstep`."""
@@ -281,9 +282,6 @@ class ParallelDDPG:
     locked = False
     """Whether its worker processes update under one lock (the distributed variant)."""
     parallel = True
-    in_thesis = True
-    frames_only = False
-    default_overrides: dict[str, Any] = {}
 
     @classmethod
     def devices_for(cls, hp: Hyperparameters) -> tuple[str, ...]:
