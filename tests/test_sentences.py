@@ -151,3 +151,31 @@ def test_the_curve_sentences_count_constant_actors_over_the_diagnosed_runs_and_n
         "Final actors (means over runs): thesis row: saturated share 1.00, spread 0.000, 1 of 1 acting as a "
         "constant (1 not diagnosed).")
     assert "its records predate the diagnostics" in saturation_sentence({"t": [record(0, None)]}, empty)
+
+
+def test_the_exploring_actors_late_training_episodes_are_set_beside_its_test():
+    """Only the training episodes that ended in the last share of a run's steps count; a run without a
+    learning record gives no row; the sentence averages an experiment's runs."""
+    from reacher.experiments import RunRecord
+    from reacher.reporting.curves import training_against_test, training_sentence
+
+    def record(run: int, learning: dict | None, success: float, mean_steps: float) -> RunRecord:
+        return RunRecord.from_dict({
+            "experiment": "t", "label": "learner", "run": run, "seed": run, "key": "k", "profile": "smoke",
+            "config": {"steps": 1000}, "versions": {}, "git_commit": None, "git_dirty": None, "device": "cpu",
+            "machine": {}, "started": 0.0, "wall_time": 1.0,
+            "tests": [{"test": 0, "test_seed": 7, "episodes": 10, "success_rate": success, "mean_steps": mean_steps,
+                       "mean_return": 0.0}], **({"learning": learning} if learning else {})})
+
+    # episodes ending at steps 920 and 950 fall in the last tenth of 1 000 steps; at 500 not
+    learning = {"episode": [0, 1, 2], "success": [False, True, False], "return": [0.0, 1.0, 0.0],
+                "length": [1000, 40, 1000], "step": [500, 920, 950]}
+    table = training_against_test({"t": [record(0, learning, 0.5, 520.0), record(1, None, 0.2, 900.0)]})
+    assert len(table) == 1
+    row = table.iloc[0]
+    assert row["training episodes"] == 2 and row["training success"] == 50.0 and row["training mean steps"] == 520.0
+    assert row["test success"] == 50.0 and row["test mean steps"] == 520.0
+    assert training_sentence(table) == ("In the last 10 % of each run's steps, against its final test: learner "
+                                        "(1 run): 50 % of the training episodes in 520 mean steps, 50 % of the test "
+                                        "episodes in 520.")
+    assert training_sentence(table.iloc[0:0]) == "No run has training episodes in its last steps yet."

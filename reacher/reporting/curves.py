@@ -172,5 +172,44 @@ def saturation_sentence(thesis_records: dict[str, list[RunRecord]], curves: pd.D
     return ("Final actors (means over runs): " + "; ".join(parts) + ".") if parts else "No diagnosed runs yet."
 
 
-__all__ = ["CURVE_COLUMNS", "REACH_DIRECT", "REACH_STEPS", "curve_table", "first_reach", "reach_curves",
-           "reach_sentences", "saturation_curves", "saturation_sentence"]
+TRAINING_SHARE: float = 0.1
+"""The last share of a run's steps whose training episodes :func:`training_against_test` counts."""
+
+
+def training_against_test(records: dict[str, list[RunRecord]], share: float = TRAINING_SHARE) -> pd.DataFrame:
+    """For each run with a learning record: its training episodes that ended in the last ``share`` of
+    its steps (the exploring actor, still learning) beside its final test (the deterministic actor,
+    frozen): how many, their success in % and their mean steps. A training success far above the
+    test's says the tested actor gets stuck where the exploring, changing one did not."""
+    rows = []
+    for runs in records.values():
+        for record in runs:
+            if not record.learning or not record.tests:
+                continue
+            episodes = pd.DataFrame(record.learning)
+            late = episodes[episodes["step"] > (1 - share) * record.config["steps"]]
+            test = record.tests[0]
+            rows.append({"experiment": record.label, "run": record.run, "training episodes": len(late),
+                         "training success": 100 * late["success"].mean() if len(late) else np.nan,
+                         "training mean steps": late["length"].mean() if len(late) else np.nan,
+                         "test success": 100 * test.success_rate, "test mean steps": test.mean_steps})
+    return pd.DataFrame(rows, columns=["experiment", "run", "training episodes", "training success",
+                                       "training mean steps", "test success", "test mean steps"])
+
+
+def training_sentence(table: pd.DataFrame, share: float = TRAINING_SHARE) -> str:
+    """Per experiment of a :func:`training_against_test` table: the mean training and test success
+    and mean steps over its runs."""
+    parts = [f"{label} ({len(group)} run{'s' * (len(group) > 1)}): {group['training success'].mean():.0f} % of the "
+             f"training episodes in "
+             f"{group['training mean steps'].mean():.0f} mean steps, {group['test success'].mean():.0f} % of the "
+             f"test episodes in {group['test mean steps'].mean():.0f}"
+             for label, group in table.dropna(subset=["training success"]).groupby("experiment", sort=False)]
+    if not parts:
+        return "No run has training episodes in its last steps yet."
+    return (f"In the last {100 * share:g} % of each run's steps, against its final test: " + "; ".join(parts) + ".")
+
+
+__all__ = ["CURVE_COLUMNS", "REACH_DIRECT", "REACH_STEPS", "TRAINING_SHARE", "curve_table", "first_reach",
+           "reach_curves", "reach_sentences", "saturation_curves", "saturation_sentence", "training_against_test",
+           "training_sentence"]
