@@ -277,6 +277,7 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     approximation's detectable difference, and a run scored as a corner's constant action counted
     as one, whatever its numbers say otherwise."""
     from reacher.learning.policies import ConstantPolicy
+    from reacher.reporting.sentences import schedule_sentence
     from reacher.reporting.tables import detectable_difference, permutation_p_value, schedule_comparison
 
     assert permutation_p_value([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(2 / 252)
@@ -300,6 +301,14 @@ def test_the_schedule_comparison_tests_differences_and_finds_corners_by_score():
     assert table.loc["lockstep", "success difference"] == pytest.approx(
         table.loc["lockstep", "success %"] - table.loc["processes", "success %"])
     assert np.isnan(table.loc["processes", "success p"]) and 0 < table.loc["lockstep", "success p"] <= 1
+    sentence = schedule_sentence(table.reset_index())
+    lockstep = table.loc["lockstep"]
+    assert sentence.startswith(f"v: lockstep {lockstep['success %']:.1f} % and {lockstep['mean steps']:.0f} mean "
+                               f"steps, {lockstep['success difference']:+.1f} points")
+    assert "from the runs in processes (p = " in sentence and "0/2 runs at a corner" in sentence
+    assert "2 against 2 runs would miss" in sentence
+    assert ("differ in" in sentence) == (lockstep["success p"] < 0.05 or lockstep["steps p"] < 0.05)
+    assert schedule_sentence(table.reset_index().iloc[:1]) == "No variant has runs in both schedules yet."
 
 
 def test_inverse_model_learns_to_reach_from_random_actions(one_thread):

@@ -194,7 +194,7 @@ def test_the_statistics_of_the_field_on_scores_worked_by_hand(monkeypatch):
 def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_says_who_did_not():
     """Medians and ranges over the seeds that reached; a learner none of whose seeds reached has no
     median and gives its best check; the ratio is the baseline's median over the row's."""
-    from reacher.reporting.time_to_reach import time_to_reach_figure, time_to_reach_table
+    from reacher.reporting.time_to_reach import time_to_reach_figure, time_to_reach_summary, time_to_reach_table
 
     def row(learner, seed, seconds, steps, best=None):
         best = best or {"steps": steps, "success_rate": 0.95, "mean_steps": 120.0, "direct_reach": 0.8}
@@ -214,6 +214,16 @@ def test_the_time_to_reach_table_takes_medians_of_the_seeds_that_reached_and_say
     assert td3["reached"] == "0 of 1" and td3["median seconds"] is None or np.isnan(td3["median seconds"])
     assert "0.46, 570, 0.30 at 50 000" in td3["best of the others (success, mean steps, direct reach)"]
     assert len(time_to_reach_figure(benchmark).axes[0].get_yticklabels()) == 3
+    benchmark["criterion"] = {"direct_reach": 0.7, "mean_steps": 150.0, "test_episodes": 100}
+    lines = time_to_reach_summary(benchmark, time_to_reach_table(benchmark)).splitlines()
+    assert lines[0] == ("Measured on Linux-6.1-x86_64 (2 cores, torch 2.13.0), one core each; criterion: direct reach "
+                        "≥ 70% and mean steps ≤ 150 on 100 test episodes.")
+    assert lines[1].startswith("- vectorised DDPG (32 arms, one learner): 2 of 2 seeds reached, median 30 CPU s "
+                               "(20–40 s)")
+    assert lines[2].startswith("- DDPG baseline: 3 of 3 seeds reached, median 300 CPU s")  # fastest first
+    assert lines[3].startswith("- TD3 (Stable-Baselines3): no seed reached within 600 CPU s")
+    assert lines[4] == ("The vectorised learner's median is 10.0× shorter than DDPG baseline's (medians of the seeds "
+                        "that reached).")
 
 
 def test_the_readmes_results_block_is_what_the_committed_tables_give():

@@ -129,3 +129,23 @@ def ablation_sentence(ablation: pd.DataFrame, runs: pd.DataFrame, references: di
             + (", ".join(f"{variant} {row['agreement at the end']:.2f}" for variant, row in alone.iterrows())
                or "no runs yet")
             + f" (`{profile_name}` records: {len(runs)} runs).")
+
+
+def schedule_sentence(schedules: pd.DataFrame) -> str:
+    """What a :func:`reacher.reporting.tables.schedule_comparison` table shows, per variant: the
+    second schedule's success and mean steps, their differences from the first's with the exact
+    permutation p-values, whether either differs at p < 0.05, its runs at a corner, and the
+    smallest difference these n could have found."""
+    parts = []
+    for _, row in schedules.dropna(subset=["success p"]).iterrows():
+        first = schedules[(schedules["variant"] == row["variant"]) & (schedules["schedule"] != row["schedule"])].iloc[0]
+        differs = [what for what in ("success", "steps") if row[f"{what} p"] < 0.05]
+        parts.append(
+            f"{row['variant']}: {row['schedule']} {row['success %']:.1f} % and {row['mean steps']:.0f} mean steps, "
+            f"{row['success difference']:+.1f} points and {row['steps difference']:+.0f} steps from the runs in "
+            f"{first['schedule']} (p = {row['success p']:.2f} and {row['steps p']:.2f}; "
+            f"{row['runs at a corner']} runs at a corner); "
+            + (f"the schedules differ in {' and '.join(differs)}" if differs else "no difference found")
+            + f", and {row['n']} against {first['n']} runs would miss a true difference below about "
+            f"{row['success detectable']:.0f} points of success or {row['steps detectable']:.0f} mean steps")
+    return ("; ".join(parts) + ".") if parts else "No variant has runs in both schedules yet."

@@ -56,6 +56,31 @@ def time_to_reach_table(benchmark: dict, baseline: str = "ddpg") -> pd.DataFrame
     return table.drop(columns="key")
 
 
+def time_to_reach_summary(benchmark: dict, reach: pd.DataFrame) -> str:
+    """Notebook 03's words on a :func:`time_to_reach_table` (``reach``) of ``benchmark``: the machine
+    and criterion, each learner that reached (fastest first) with its median and range, each that
+    did not with its cap and best checks, and how many times shorter the vectorised learner's median
+    is than each other's (medians of the seeds that reached)."""
+    machine, criterion = benchmark["machine"], benchmark["criterion"]
+    lines = [f"Measured on {machine['platform']} ({machine['cpu_count']} cores, torch {machine['torch']}), one core "
+             f"each; criterion: direct reach ≥ {criterion['direct_reach']:.0%} and mean steps ≤ "
+             f"{criterion['mean_steps']:.0f} on {criterion['test_episodes']} test episodes."]
+    for _, row in reach.dropna(subset=["median seconds"]).sort_values("median seconds").iterrows():
+        steps = f"{row['median steps']:,.0f}".replace(",", " ")
+        lines.append(f"- {row['learner']}: {row['reached']} seeds reached, median {row['median seconds']:.0f} CPU s "
+                     f"({row['seconds (range)']} s), {steps} steps")
+    for _, row in reach[reach["median seconds"].isna()].iterrows():
+        lines.append(f"- {row['learner']}: no seed reached within {row['cap (s)']:.0f} CPU s; best (success, "
+                     f"mean steps, direct reach): {row['best of the others (success, mean steps, direct reach)']}")
+    medians = reach.set_index("learner")["median seconds"].dropna()
+    vectorised = LEARNER_LABELS["vectorised_ddpg"]
+    if vectorised in medians and len(medians) > 1:
+        lines.append("The vectorised learner's median is " + ", ".join(
+            f"{medians[other] / medians[vectorised]:.1f}× shorter than {other}'s"
+            for other in medians.index if other != vectorised) + " (medians of the seeds that reached).")
+    return "\n".join(lines)
+
+
 def time_to_reach_figure(benchmark: dict) -> plt.Figure:
     """Each seed's training seconds to reach (dots), or its cap where it did not (open markers)."""
     frame = pd.DataFrame(benchmark["rows"])
