@@ -179,3 +179,17 @@ def test_the_exploring_actors_late_training_episodes_are_set_beside_its_test():
                                         "(1 run): 50 % of the training episodes in 520 mean steps, 50 % of the test "
                                         "episodes in 520.")
     assert training_sentence(table.iloc[0:0]) == "No run has training episodes in its last steps yet."
+
+
+def test_only_success_pairs_below_the_level_are_named_significant():
+    import pandas as pd
+
+    from reacher.reporting.sentences import significant_pairs_sentence
+
+    pairs = pd.DataFrame([
+        {"measure": "success", "X": "A", "Y": "B", "permutation p": 0.012, "P(X > Y)": 0.81},
+        {"measure": "success", "X": "A", "Y": "C", "permutation p": 0.05, "P(X > Y)": 0.70},  # not below 0.05
+        {"measure": "direct reach", "X": "B", "Y": "C", "permutation p": 0.001, "P(X > Y)": 0.95}])
+    assert significant_pairs_sentence(pairs) == ("Pairs whose success means differ at p < 0.05: A against B "
+                                                 "(p = 0.012, P(X > Y) = 0.81).")
+    assert significant_pairs_sentence(pairs.iloc[1:]) == "Pairs whose success means differ at p < 0.05: none."

@@ -149,3 +149,12 @@ def schedule_sentence(schedules: pd.DataFrame) -> str:
             + f", and {row['n']} against {first['n']} runs would miss a true difference below about "
             f"{row['success detectable']:.0f} points of success or {row['steps detectable']:.0f} mean steps")
     return ("; ".join(parts) + ".") if parts else "No variant has runs in both schedules yet."
+
+
+def significant_pairs_sentence(pairs: pd.DataFrame, level: float = 0.05) -> str:
+    """The pairs of an :func:`reacher.reporting.statistics.ordering_tables` pairs table whose success
+    means differ at permutation p < ``level``, each with its p and probability of improvement."""
+    significant = pairs[(pairs["measure"] == "success") & (pairs["permutation p"] < level)]
+    return f"Pairs whose success means differ at p < {level:g}: " + (
+        ", ".join(f"{r['X']} against {r['Y']} (p = {r['permutation p']:.3f}, P(X > Y) = {r['P(X > Y)']:.2f})"
+                  for _, r in significant.iterrows()) if len(significant) else "none") + "."
