@@ -76,3 +76,23 @@ def test_every_experiments_section_has_the_notebook_that_shows_it():
     assert {e.thesis_section for e in EXPERIMENTS.values()} <= set(SECTION_NOTEBOOKS)
     assert SECTION_NOTEBOOKS["6.3, beyond the thesis"] == SECTION_NOTEBOOKS["6.3, ablation"] == "06"
     assert SECTION_NOTEBOOKS["6.2, beyond the thesis"] == "05"
+
+
+def test_each_rung_of_the_budget_ladder_runs_its_own_budgets_on_its_own_model():
+    """Rung r's pretraining takes ``ladder_batches[r]``, its runs ``ladder_steps[r]`` steps on that
+    pretraining's models, each model serving ``ladder_runs`` runs in turn; a ladder of the wrong
+    length is refused by name."""
+    from reacher.profiles import LADDER_RUNGS, get_profile
+
+    for name in ("quick", "full"):
+        profile = get_profile(name)
+        for rung in range(LADDER_RUNGS):
+            models = run_specs(f"ladder_pretrain_{rung}", profile)
+            runs = run_specs(f"ladder_{rung}", profile)
+            assert all(m.config["batches"] == profile.ladder_batches[rung] for m in models)
+            assert all(r.config["steps"] == profile.ladder_steps[rung] for r in runs)
+            assert len(runs) == len(models) * profile.ladder_runs
+            assert [r.config["representation"]["key"] for r in runs] == [
+                m.key for m in models for _ in range(profile.ladder_runs)]
+    with pytest.raises(ValueError, match="ladder_steps=.*expected 3 positive ints"):
+        get_profile("quick", ladder_steps=[100_000, 200_000])

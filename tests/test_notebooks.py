@@ -377,6 +377,14 @@ def check_hybrid_tables(tables):
     assert errors.query("kind == 'autoencoder'")["reconstruction MSE"].notna().all()
     speed = pd.read_csv(tables / "encodedTrainingSpeed.csv")
     assert list(speed["observation"]) == ["physical states", "encoded pixels"] and (speed["steps/s"] > 0).all()
+    # the budget ladder: each rung at its own budgets, its model's errors beside its runs' score
+    ladder = pd.read_csv(tables / "budgetLadderHybrid.csv")
+    rungs = ladder.dropna(subset=["rung"])
+    assert list(rungs["rung"]) == [1, 2, 3] and (ladder["verdict"] == "reference").sum() == 7
+    assert list(rungs["pretraining batches"]) == list(smoke.ladder_batches)
+    assert list(rungs["RL steps"]) == list(smoke.ladder_steps)
+    assert (rungs["n"] == smoke.pretrain_runs * smoke.ladder_runs).all()
+    assert rungs[["target error (reach)", "shoulder error °", "mean", "mean steps"]].notna().all().all()
 
 
 def check_pixel_tables(tables):

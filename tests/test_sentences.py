@@ -193,3 +193,35 @@ def test_only_success_pairs_below_the_level_are_named_significant():
     assert significant_pairs_sentence(pairs) == ("Pairs whose success means differ at p < 0.05: A against B "
                                                  "(p = 0.012, P(X > Y) = 0.81).")
     assert significant_pairs_sentence(pairs.iloc[1:]) == "Pairs whose success means differ at p < 0.05: none."
+
+
+def test_the_ladders_sentence_names_each_rungs_budget_and_the_thesis_budget_is_priced_from_its_records():
+    import pandas as pd
+
+    from reacher.experiments import RunRecord
+    from reacher.reporting.success import ladder_sentence, thesis_budget_price
+
+    table = pd.DataFrame([
+        {"experiment": "rung one", "rung": 1.0, "pretraining batches": 3000.0, "RL steps": 100_000.0,
+         "target error (reach)": 0.1234, "n": 3, "mean": 41.0, "mean steps": 612.0, "reaches": "does not reach: x"},
+        {"experiment": "rung two", "rung": 2.0, "pretraining batches": 10_000.0, "RL steps": 200_000.0,
+         "target error (reach)": float("nan"), "n": 0, "mean": float("nan"), "mean steps": float("nan"),
+         "reaches": "no runs yet"},
+        {"experiment": "best constant action", "rung": float("nan"), "n": 2, "reaches": "reference"}])
+    assert ladder_sentence(table) == ("rung 1 (3,000 batches, 100,000 steps): target error 0.123 of the reach, 41.0 % "
+                                      "success and 612 mean steps over 3 runs, does not reach: x; rung 2 (10,000 "
+                                      "batches, 200,000 steps): no runs yet.")
+
+    def record(config: dict, seconds: float) -> RunRecord:
+        return RunRecord.from_dict({"experiment": "t", "label": "t", "run": 0, "seed": 0, "key": "k",
+                                    "profile": "quick", "config": config, "versions": {}, "git_commit": None,
+                                    "git_dirty": None, "device": "cpu", "machine": {}, "started": 0.0,
+                                    "wall_time": seconds, "tests": [], "training_wall_time": seconds})
+
+    # 0.1 s a batch and 2 ms a step: the thesis' 100 000 batches in 2.8 h, its 1.6 M steps in 0.9 h
+    pretrained = {"p": [record({"batches": 3000}, 300.0)]}
+    learnt = {"l": [record({"steps": 100_000}, 200.0), record({"steps": 200_000}, 400.0)]}
+    assert thesis_budget_price(pretrained, learnt) == (
+        "At the ladder's measured costs (medians: 100 ms a batch, 2.0 ms a step) the thesis' 100,000 batches would "
+        "take 2.8 core-hours a model and its 1,600,000 steps 0.9 a run.")
+    assert thesis_budget_price({}, learnt) == "The thesis' budget is priced once the ladder has records."

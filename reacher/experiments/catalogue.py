@@ -8,7 +8,7 @@ from typing import Any
 
 from reacher.experiments.methods import DART, ENCODED, PIXELS, PLANAR, method_of
 from reacher.learning.algorithms import THESIS_ALGORITHMS
-from reacher.profiles import PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile
+from reacher.profiles import LADDER_RUNGS, PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile
 
 
 MUJOCO = "Reacher-v5"
@@ -41,10 +41,13 @@ class Experiment:
     """A pretraining's model: ``kind``, ``background_noise`` and ``mean_removal``."""
     representation: str = ""
     """A DDPG variant on ``ENCODED``: the pretraining experiment whose models it observes through.
-    Its run ``i`` uses that experiment's run ``i // hybrid_runs`` (each model serves that many RL runs)."""
+    Its runs use that experiment's models in turn, each for as many runs (``hybrid_runs`` at 6.2's budget)."""
     teacher: str = ""
     """A pretraining that learns another model's codes (thesis 6.3's pixel forward model): the
     pretraining experiment whose run ``i`` is run ``i``'s frozen teacher."""
+    rung: int | None = None
+    """A rung of the budget ladder (``budget="ladder"``): which of the profile's ``ladder_batches``
+    and ``ladder_steps`` its pretraining and its runs take."""
 
     def protocol(self, profile: Profile) -> dict[str, Any]:
         """The numbers of one run of this experiment under ``profile`` (all that its result depends on):
@@ -129,6 +132,20 @@ for _name, (_experiment, _enabled, _kind, _background, _mean) in STATE_MODELS.it
         f"hybrid_replay_{_name}", f"{_label} (distributed DDPG with replay)", "distributed_ddpg", ENCODED,
         HYBRID_BEYOND, hyperparameters=(("schedule", "lockstep"), ("worker_replay", 100_000)), budget="hybrid",
         representation=f"pretrain_{_name}")
+
+LADDER_MODEL = "autoencoder_clean"
+"""The 6.2 row the thesis scores best (90 %) and the budget ladder climbs: pretraining batches and
+the DDPG baseline's steps together, ``ladder_pretrain_<rung>`` and ``ladder_<rung>``, so that a
+reader sees whether 6.2's gap to the thesis is the budget."""
+for _rung in range(LADDER_RUNGS):
+    _experiment, _enabled, _kind, _background, _mean = STATE_MODELS[LADDER_MODEL]
+    _label = f"{_experiment}, background {_enabled}, rung {_rung + 1}"
+    EXPERIMENTS[f"ladder_pretrain_{_rung}"] = Experiment(
+        f"ladder_pretrain_{_rung}", _label, "pretrain", thesis_section="6.2, budget ladder", budget="ladder",
+        state_model=(("kind", _kind), ("background_noise", _background), ("mean_removal", _mean)), rung=_rung)
+    EXPERIMENTS[f"ladder_{_rung}"] = Experiment(
+        f"ladder_{_rung}", _label, "ddpg", ENCODED, "6.2, budget ladder", budget="ladder",
+        representation=f"ladder_pretrain_{_rung}", rung=_rung)
 
 PIXEL_MODELS: dict[str, tuple[str, str, bool, str, str]] = {
     # tab:rawScoresPixels' row first: name → (label, model kind, mean removal, memory's reacher, teacher)

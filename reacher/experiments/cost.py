@@ -15,6 +15,7 @@ from reacher.profiles import Profile, as_profile
 SECTION_NOTEBOOKS: dict[str, str] = {"5.3": "03", "5.3, external check": "03", "6.1": "04", "6.1, ablation": "04",
                                      "6.1, schedules": "04", "6.1, beyond the thesis": "04",
                                      "6.2, pretraining": "05", "6.2": "05", "6.2, beyond the thesis": "05",
+                                     "6.2, budget ladder": "05",
                                      "6.3, pretraining": "06", "6.3": "06", "6.3, beyond the thesis": "06",
                                      "6.3, ablation": "06"}
 """The notebook that shows each thesis section's experiments."""

@@ -39,12 +39,14 @@ BUDGETS = {"training": ("training_runs", "training_steps", "training_workers"),
            "mujoco": ("mujoco_runs", "mujoco_steps", "training_workers"),
            "sb3": ("physical_runs", "sb3_steps", "training_workers"),
            "hybrid": ("hybrid_runs", "hybrid_steps", "training_workers"),
+           "ladder": ("ladder_runs", "ladder_steps", "training_workers"),
            "endtoend": ("endtoend_runs", "endtoend_steps", "training_workers"),
            "pixel_learner": ("pixel_learner_runs", "pixel_learner_steps", "training_workers"),
            "pixel_ablation": ("pixel_ablation_runs", "pixel_ablation_steps", "training_workers"),
            "vector_learner": ("vector_learner_runs", "vector_learner_steps", "training_workers"),
            "pixel_vector": ("vector_learner_runs", "pixel_vector_steps", "training_workers")}
-"""The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for."""
+"""The profile fields (runs, steps, workers) of each budget a DDPG or SB3 experiment can ask for; a
+field of one number a rung (``ladder_steps``) gives the experiment's ``rung``'s."""
 PIXEL_BUDGETS = ("pixel_learner", "pixel_ablation")
 """The budgets of the pixel learner beyond the thesis, whose runs keep a learning curve."""
 
@@ -130,6 +132,8 @@ class DDPGMethod(Method):
 
     def protocol(self, experiment: Any, profile: Profile) -> dict[str, Any]:
         runs, steps, workers = (getattr(profile, field) for field in BUDGETS[experiment.budget])
+        if isinstance(steps, tuple):
+            steps = steps[experiment.rung]
         pixels = experiment.budget in ("endtoend", *PIXEL_BUDGETS)
         test_episodes = profile.endtoend_test_episodes if pixels else profile.test_episodes
         protocol = {"runs": runs, "steps": steps, "tests": 1, "test_episodes": test_episodes,
@@ -206,7 +210,8 @@ class PretrainMethod(Method):
                   "steps": 1000, "seed": profile.seed, "background_noise": model["background_noise"]}
         if env != "planar":  # named only where it is not the planar reacher: 6.2's keys stay as they were
             memory.update(env=env, episodes=profile.dart_memory_episodes)
-        return {"runs": profile.pretrain_runs, **model, "batches": profile.pretrain_batches, "memory": memory,
+        batches = profile.pretrain_batches if experiment.rung is None else profile.ladder_batches[experiment.rung]
+        return {"runs": profile.pretrain_runs, **model, "batches": batches, "memory": memory,
                 "model_config": dataclasses.asdict(StateModelConfig())}
 
     def devices(self, hyperparameters: dict[str, Any]) -> tuple[str, ...]:

@@ -113,7 +113,7 @@ def run_specs(name: str | Experiment, profile: Profile, device: str = "cpu") -> 
     models = run_specs(declared.representation, profile, device)
     specs = []
     for i in range(runs):
-        model = models[i // profile.hybrid_runs]
+        model = models[i * len(models) // runs]  # each model serves runs / len(models) runs in turn
         link = {"experiment": model.experiment.name, "seed": model.seed, "key": model.key}
         specs.append(RunSpec(declared, i, profile.seed + i, {**config, "representation": link}, profile.name, (model,)))
     return specs

@@ -13,11 +13,11 @@ from reacher.profiles.hyperparameters import (
     StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
 )
 from reacher.profiles.profile import (
-    PROFILES, SCALES, Profile, as_profile, get_profile, parse_settings, profile_forms,
+    LADDER_RUNGS, PROFILES, SCALES, Profile, as_profile, get_profile, parse_settings, profile_forms,
 )
 
-__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES",
-           "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
+__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "LADDER_RUNGS", "PIXEL_LEARNER",
+           "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
            "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "as_profile", "checked_replace",
            "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings", "profile_forms"]

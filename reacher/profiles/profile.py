@@ -148,6 +148,15 @@ class Profile:
     """DDPG runs on each pretrained model's output (the thesis: 3)."""
     hybrid_steps: int
     """Environment steps of each of those runs (the thesis does not say; full: 6.1's 1 600 000)."""
+    ladder_batches: tuple[int, ...]
+    """Beyond the thesis, the budget ladder of 6.2's best thesis row (the autoencoder with physical
+    states, no background): each rung's pretraining batches, one of :data:`LADDER_RUNGS` (the
+    thesis' own 100 000 are priced, not run)."""
+    ladder_steps: tuple[int, ...]
+    """Each rung's environment steps of the DDPG baseline on that rung's model (the thesis' 1 600 000
+    priced, not run)."""
+    ladder_runs: int
+    """DDPG runs on each rung's model."""
 
     # Notebook 06 (thesis 6.3): pixel-only models pretrained on the same planar memory (its clean
     # version) with 6.2's runs, batches and DDPG budget, and one Dart memory.
@@ -181,6 +190,9 @@ class Profile:
 
 
 SCALES: tuple[str, ...] = ("smoke", "quick", "full")
+
+LADDER_RUNGS: int = 3
+"""The rungs of the budget ladder: ``ladder_batches`` and ``ladder_steps`` give one number each."""
 
 _VALUES: dict[str, tuple[Any, Any, Any]] = {
     # field: (smoke, quick, full); what each means is in Profile's docstrings above
@@ -234,6 +246,10 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     # smoke's 1 200 steps: 200 updates after the 1 000 warm-up steps, enough to check that they run;
     # at 1 500 an end-to-end DDPG run spent 58 of its 89 s (one core) in its 500 updates on frames
     "hybrid_steps": (1200, 100_000, 1_600_000),
+    # the ladder climbs both budgets together: on CPU the thesis' 100 000 batches and 1.6 M steps are out of reach
+    "ladder_batches": ((5, 10, 15), (3000, 10_000, 30_000), (3000, 10_000, 30_000)),
+    "ladder_steps": ((1010, 1020, 1030), (100_000, 200_000, 400_000), (100_000, 200_000, 400_000)),
+    "ladder_runs": (1, 3, 3),
     "dart_memory_episodes": (2, 100, 1000),
     "endtoend_runs": (1, 1, 1),
     "endtoend_steps": (1200, 30_000, 1_600_000),
@@ -288,6 +304,10 @@ def get_profile(name: str, **overrides: Any) -> Profile:
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r}; expected one of {sorted(PROFILES)}")
     profile = checked_replace(PROFILES[name], overrides, "profile parameter")
+    for field in ("ladder_batches", "ladder_steps"):
+        rungs = getattr(profile, field)
+        if len(rungs) != LADDER_RUNGS or not all(isinstance(n, int) and n > 0 for n in rungs):
+            raise ValueError(f"profile parameter {field}={rungs!r}; expected {LADDER_RUNGS} positive ints, one a rung")
     if profile.parallel_schedule not in CHOICES["schedule"]:
         raise ValueError(f"profile parameter parallel_schedule={profile.parallel_schedule!r}; "
                          f"expected one of {CHOICES['schedule']}")

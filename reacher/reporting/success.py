@@ -397,3 +397,62 @@ def mujoco_check_table(records: dict[str, list[RunRecord]], sources: dict[str, s
                  "return": random_return, "±": None})
     table = pd.concat([pd.DataFrame(rows), thesis.PUBLISHED_MUJOCO_REACHER], ignore_index=True)
     return table, f"Per run: {'; '.join(per_run)} (± is the SD over runs)."
+
+
+LADDER_ERRORS: dict[str, str] = {"target_error_reach": "target error (reach)", "shoulder_error_deg": "shoulder error °",
+                                 "elbow_error_deg": "elbow error °"}
+"""The held-out errors of a rung's state model that the ladder's table shows, as its columns."""
+
+
+def ladder_table(pretrained: dict[str, list[RunRecord]], learnt: dict[str, list[RunRecord]],
+                 references: dict[str, list[RunRecord]], profile: Profile, device: str = "cpu") -> pd.DataFrame:
+    """The budget ladder: :func:`reach_verdicts` of ``learnt``'s rows (one experiment a rung; its
+    pretraining's runs in ``pretrained`` under the experiment's ``representation``) with each rung's
+    pretraining batches and RL steps (as its records ran them; as ``profile`` plans them where there
+    are none yet) and its models' mean held-out errors; the reference rows close it."""
+    table = reach_verdicts(success_table(learnt, references, profile, device=device))
+    budgets = {}
+    for name, runs in learnt.items():
+        rung, models = EXPERIMENTS[name].rung, pretrained.get(EXPERIMENTS[name].representation, [])
+        errors = {column: np.mean([m.extra["errors"][error] for m in models]) if models else np.nan
+                  for error, column in LADDER_ERRORS.items()}
+        budgets[EXPERIMENTS[name].label] = {
+            "rung": rung + 1,
+            "pretraining batches": models[0].config["batches"] if models else profile.ladder_batches[rung],
+            "RL steps": runs[0].config["steps"] if runs else profile.ladder_steps[rung], **errors}
+    columns = ["rung", "pretraining batches", "RL steps", *LADDER_ERRORS.values()]
+    extra = pd.DataFrame([budgets.get(label, {}) for label in table["experiment"]], columns=columns)
+    extra = extra.astype({"rung": "Int64", "pretraining batches": "Int64", "RL steps": "Int64"})  # counts, not floats
+    return pd.concat([table[["experiment"]], extra, table.drop(columns="experiment")], axis=1)
+
+
+def ladder_sentence(table: pd.DataFrame) -> str:
+    """Per rung of a :func:`ladder_table`: its budgets, its models' target error, its mean success and
+    mean steps over n runs and whether it reaches; a rung without runs says so."""
+    parts = []
+    for _, row in table.dropna(subset=["rung"]).iterrows():
+        budget = (f"rung {int(row['rung'])} ({int(row['pretraining batches']):,} batches, "
+                  f"{int(row['RL steps']):,} steps)")
+        if row["n"] == 0:
+            parts.append(f"{budget}: no runs yet")
+            continue
+        parts.append(f"{budget}: target error {row['target error (reach)']:.3f} of the reach, {row['mean']:.1f} % "
+                     f"success and {row['mean steps']:.0f} mean steps over {row['n']} run{'s' * (row['n'] != 1)}, "
+                     f"{row['reaches']}")
+    return ("; ".join(parts) + ".") if parts else "No rungs declared."
+
+
+def thesis_budget_price(pretrained: dict[str, list[RunRecord]], learnt: dict[str, list[RunRecord]]) -> str:
+    """What the thesis' own budget (the full profile's ``pretrain_batches`` and ``hybrid_steps``)
+    would cost one core, priced at the median seconds per batch and per step that the ladder's
+    records measured; says so where there are none yet."""
+    full = get_profile("full")
+    per_batch = [r.training_wall_time / r.config["batches"] for runs in pretrained.values() for r in runs]
+    per_step = [r.training_wall_time / r.config["steps"] for runs in learnt.values() for r in runs
+                if r.training_wall_time]
+    if not per_batch or not per_step:
+        return "The thesis' budget is priced once the ladder has records."
+    return (f"At the ladder's measured costs (medians: {1000 * np.median(per_batch):.0f} ms a batch, "
+            f"{1000 * np.median(per_step):.1f} ms a step) the thesis' {full.pretrain_batches:,} batches would take "
+            f"{full.pretrain_batches * np.median(per_batch) / 3600:.1f} core-hours a model and its "
+            f"{full.hybrid_steps:,} steps {full.hybrid_steps * np.median(per_step) / 3600:.1f} a run.")
