@@ -96,3 +96,5 @@ def test_each_rung_of_the_budget_ladder_runs_its_own_budgets_on_its_own_model():
                 m.key for m in models for _ in range(profile.ladder_runs)]
     with pytest.raises(ValueError, match="ladder_steps=.*expected 3 positive ints"):
         get_profile("quick", ladder_steps=[100_000, 200_000])
+    with pytest.raises(ValueError, match=r"ladder_batches=\(3000, True, 30000\); expected 3 positive ints"):
+        get_profile("quick", ladder_batches=[3000, True, 30_000])

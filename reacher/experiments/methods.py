@@ -132,7 +132,7 @@ class DDPGMethod(Method):
 
     def protocol(self, experiment: Any, profile: Profile) -> dict[str, Any]:
         runs, steps, workers = (getattr(profile, field) for field in BUDGETS[experiment.budget])
-        if isinstance(steps, tuple):
+        if experiment.rung is not None:  # a ladder's field gives one number a rung
             steps = steps[experiment.rung]
         pixels = experiment.budget in ("endtoend", *PIXEL_BUDGETS)
         test_episodes = profile.endtoend_test_episodes if pixels else profile.test_episodes

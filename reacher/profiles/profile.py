@@ -306,7 +306,7 @@ def get_profile(name: str, **overrides: Any) -> Profile:
     profile = checked_replace(PROFILES[name], overrides, "profile parameter")
     for field in ("ladder_batches", "ladder_steps"):
         rungs = getattr(profile, field)
-        if len(rungs) != LADDER_RUNGS or not all(isinstance(n, int) and n > 0 for n in rungs):
+        if len(rungs) != LADDER_RUNGS or not all(type(n) is int and n > 0 for n in rungs):  # a bool is an int: refused
             raise ValueError(f"profile parameter {field}={rungs!r}; expected {LADDER_RUNGS} positive ints, one a rung")
     if profile.parallel_schedule not in CHOICES["schedule"]:
         raise ValueError(f"profile parameter parallel_schedule={profile.parallel_schedule!r}; "

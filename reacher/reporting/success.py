@@ -447,9 +447,12 @@ def thesis_budget_price(pretrained: dict[str, list[RunRecord]], learnt: dict[str
     would cost one core, priced at the median seconds per batch and per step that the ladder's
     records measured; says so where there are none yet."""
     full = get_profile("full")
-    per_batch = [r.training_wall_time / r.config["batches"] for runs in pretrained.values() for r in runs]
-    per_step = [r.training_wall_time / r.config["steps"] for runs in learnt.values() for r in runs
+
+    def seconds_per(records: dict[str, list[RunRecord]], unit: str) -> list[float]:
+        return [r.training_wall_time / r.config[unit] for runs in records.values() for r in runs
                 if r.training_wall_time]
+
+    per_batch, per_step = seconds_per(pretrained, "batches"), seconds_per(learnt, "steps")
     if not per_batch or not per_step:
         return "The thesis' budget is priced once the ladder has records."
     return (f"At the ladder's measured costs (medians: {1000 * np.median(per_batch):.0f} ms a batch, "
