@@ -155,7 +155,8 @@ def test_a_profile_with_a_cost_limit_computes_only_the_runs_within_it(output, ca
     assert hours > 2  # two runs of 1.6 M steps at the quick runs' rate (about 0.009 core-seconds a step)
     assert (f"physical_ddpg: 2 runs, ≈ {hours:.1f} core-hours" in message
             and "reference_random: 1 run, cost not measured" in message)
-    assert "python -m reacher.experiments run physical_ddpg reference_random --profile smoke" in message
+    command = "python -m reacher.experiments run physical_ddpg reference_random --profile smoke"
+    assert f"{command} --set physical_steps=1600000\n" in message  # the setting that makes their keys
     asked = run_experiments(["reference_random"], limited, progress=False, core_hours=math.inf)
     assert len(asked["reference_random"]) == 1
 

@@ -182,20 +182,20 @@ def check_schedule_throughput(csv):
 
 def check_schedule_comparison(csv):
     """One row per variant and schedule, each with its profile's runs, read from the runner's records:
-    the process schedule's side in processes, though smoke's other parallel runs are lockstep."""
+    the process schedule's side in processes, the lockstep side smoke's own rows (lockstep at smoke)."""
     import pandas as pd
 
     from reacher.experiments import load_records
     from reacher.profiles import get_profile
 
-    in_processes = get_profile("smoke", parallel_schedule="processes")
+    in_processes, smoke = get_profile("smoke", parallel_schedule="processes"), get_profile("smoke")
     table = pd.read_csv(csv)
     assert table[["variant", "schedule"]].values.tolist() == [
         ["distributed DDPG", "processes"], ["distributed DDPG", "lockstep"],
         ["asynchronous DDPG", "processes"], ["asynchronous DDPG", "lockstep"]]
-    for name, row in zip(["physical_distributed_ddpg", "physical_distributed_ddpg_lockstep", "physical_async_ddpg",
-                          "physical_async_ddpg_lockstep"], table.to_dict("records")):
-        records = load_records(name, in_processes)
+    for (name, profile), row in zip([(name, profile) for name in ("physical_distributed_ddpg", "physical_async_ddpg")
+                                     for profile in (in_processes, smoke)], table.to_dict("records")):
+        records = load_records(name, profile)
         assert row["n"] == len(records) == 2
         assert row["success %"] == pytest.approx(
             100 * sum(r.tests[0].success_rate for r in records) / len(records))

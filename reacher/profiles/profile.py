@@ -110,10 +110,6 @@ class Profile:
     """Probe states those diagnostics use, drawn like episode starts (rendered or encoded where the
     run observes frames): 2 000 at ``quick`` and ``full``; 200 at ``smoke``, where the 2 000 frames'
     passes through actor and critic took 11 of a 48-s smoke pixel run's seconds."""
-    schedule_comparison: bool
-    """Whether notebook 04 runs the parallel variants' rows in both schedules, the process schedule
-    named for its side (not at ``full``: 15 runs of 1.6 M steps in worker processes each; the quick
-    profile's comparison stands for it)."""
 
     sb3_steps: int
     """Environment steps of each beyond-the-thesis TD3 and SAC run (Stable-Baselines3) on the planar
@@ -231,7 +227,6 @@ _VALUES: dict[str, tuple[Any, Any, Any]] = {
     "walltime_steps": (1200, 30_000, 200_000),
     "diagnostic_steps": (500, 2000, 2000),
     "probe_states": (200, 2000, 2000),
-    "schedule_comparison": (True, True, False),
     "sb3_steps": (300, 200_000, 1_600_000),
     "mujoco_runs": (1, 3, 5),
     "mujoco_steps": (600, 100_000, 1_000_000),
