@@ -333,20 +333,24 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
     "encoder": "shared", "centred_input": True, "trunk_features": 0,
     # overlapping 4×4 patches at stride 2, then 3×3 at stride 2 (16×16 maps), softmax starting sharp:
     # with the spatial autoencoder's loss, seed 0 at 150 000 steps: 47 % / 558, against 39 % / 653 with
-    # 4×4 patches at stride 4 and a softmax starting at 1; its supervised ceiling 0.076 / 0.017 against 0.141 / 0.116
+    # 4×4 patches at stride 4 and a softmax starting at 1; its supervised ceiling 0.076 / 0.017 against 0.141 / 0.116.
+    # 32 channels a layer (ceiling 0.056 / 0.010) took 2.0–2.4× the time and learnt no faster: seed 0, 4 updates,
+    # 36 % / 660 mean steps at 100 000 steps against 47 % / 554 with 16 (33 % / 714 against 31 % / 718 at 50 000)
     "conv_layers": ((16, 4, 2), (16, 3, 2)), "conv_output": "keypoints", "keypoint_temperature": 0.05,
     "reconstruction_weight": 100.0,
     # a keypoint update costs ~25 ms at batch 128 and three times that at 256 (the softmax over the maps)
     "batch_size": 128,
     # the budget is counted in steps, and twice the updates learnt more from them: seed 0 with 4, 61 % / 425
-    # mean steps at 150 000 steps and 67 % / 362 at 200 000, against 47 % / 558 at 150 000 with 2
+    # mean steps at 150 000 steps and 67 % / 362 at 200 000, against 47 % / 558 at 150 000 with 2; twice
+    # that again did not pay: with 8, seed 0 at 100 000 steps 39 % / 627 against 47 % / 554 with 4, at 1.5× the time
     "updates_per_step": 4,
 }
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
 VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
-    "updates_per_step": "measured on this CPU; FastTD3 2–8; from frames 4, measured against 2 (seed 0, 150 000 steps)",
+    "updates_per_step": "measured on this CPU; FastTD3 2–8; from frames 4, measured against 2 and 8 (seed 0, "
+                        "100 000 and 150 000 steps)",
     "batch_size": "measured on this CPU (FastTD3: 32 768 on a GPU)",
     "replay_size": "ours (200 000 transitions: every step of a 10-minute run)",
     "n_step": "FastTD3 and DrQ-v2 (3)", "twin_critics": "TD3 (Fujimoto et al. 2018)",
@@ -363,7 +367,8 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
     "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "measured here: none (0) against DrQ-v2's 50",
     "conv_layers": "measured here (bench/bench_encoder_localisation.py and seed 0 at 150 000 steps): overlapping 4×4 "
-                   "patches at stride 2, then 3×3 at stride 2: 16×16 maps",
+                   "patches at stride 2, then 3×3 at stride 2: 16×16 maps; 16 channels against 32 (seed 0, 100 000 "
+                   "steps)",
     "keypoint_temperature": "measured here (bench/bench_encoder_localisation.py): 0.05 against 1",
     "reconstruction_weight": "Finn et al. 2016's spatial autoencoder; 100 measured here against 0 and 20 (seed 0)",
     "conv_output": "Levine et al. 2016 (spatial soft-argmax: positions for a reaching task)",
