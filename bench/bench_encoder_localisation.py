@@ -9,7 +9,12 @@ Two uses, one table each:
   bound on what its critic can teach), for each conv stack and starting keypoint temperature
   below, with the keypoints' spread across frames before training;
 - a trained run: ``--checkpoint`` files of ``VectorisedDDPG`` (``/tmp/…pt`` or a run's
-  ``results/<profile>/<experiment>/checkpoints/…pt``): the probe on its critic-trained encoder.
+  ``results/<profile>/<experiment>/checkpoints/…pt``): the probe on its critic-trained encoder,
+  and by the gripper's distance to the target, how often its actor's action and its critic's
+  ∂Q/∂a (at that action) point the way the reward rises (∂r/∂a at a = 0, through the kinematics).
+  On the 4-update learner's seed 0 at 200 000 steps the actor agreed in 0.93 of the states 0.4 or
+  more from the target and in 0.69 of those 0.10–0.15 away (the critic 0.79 and 0.61): its failed
+  test episodes hover 0.1–0.2 off the target.
 
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
@@ -23,10 +28,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from reacher.envs.kinematics import forward_kinematics, sample_starts
+from reacher.envs.kinematics import (
+    MAX_DISTANCE_CHANGE, REACH, STEP_ANGLE, forward_kinematics, gripper_distance, sample_starts,
+)
 from reacher.envs.planar_rendering import FastRenderer
+from reacher.envs.task import reach_reward
+from reacher.learning.algorithms.vectorised_ddpg import VectorisedDDPG
 from reacher.learning.checkpoints import load_checkpoint
 from reacher.learning.networks import KeypointFront, conv_front
+
+DISTANCE_BANDS = ((0.10, 0.15), (0.15, 0.25), (0.25, 0.4), (0.4, 0.8), (0.8, 1.8))
 
 ARCHITECTURES = {
     "16 4×4 /4, 16 3×3 /1 (VECTOR_PIXEL_LEARNER)": ((16, 4, 4), (16, 3, 1)),
@@ -55,6 +66,50 @@ def probe_error(features: np.ndarray, positions: np.ndarray, fit: int = 1500) ->
 @torch.no_grad()
 def encode(encoder: torch.nn.Module, frames: torch.Tensor) -> np.ndarray:
     return torch.cat([encoder(frames[i:i + 500]) for i in range(0, len(frames), 500)]).double().numpy()
+
+
+def states_at_distance(count: int, low: float, high: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` random arms (angles) and targets between ``low`` and ``high`` from the gripper, within reach."""
+    angles, targets = [], []
+    while len(angles) < count:
+        arm = rng.uniform(-np.pi, np.pi, 2)
+        _, gripper = forward_kinematics(arm)
+        distance, direction = rng.uniform(low, high), rng.uniform(-np.pi, np.pi)
+        target = gripper + distance * np.array([np.cos(direction), np.sin(direction)])
+        if np.hypot(*target) <= 0.98 * REACH:
+            angles.append(arm)
+            targets.append(target)
+    return np.array(angles), np.array(targets)
+
+
+def reward_gradient(angles: np.ndarray, targets: np.ndarray, eps: float = 1e-3) -> np.ndarray:
+    """∂r/∂a at a = 0 by central differences of the thesis' reward, (N, 2)."""
+    def reward(action: np.ndarray) -> np.ndarray:
+        return reach_reward(gripper_distance(angles, targets), gripper_distance(angles + action * STEP_ANGLE, targets),
+                            MAX_DISTANCE_CHANGE)
+    return np.stack([(reward(e) - reward(-e)) / (2 * eps) for e in (np.array([eps, 0.0]), np.array([0.0, eps]))], 1)
+
+
+def direction_by_distance(saved: dict, states: int = 400) -> list[dict]:
+    """Per distance band: the share of states where the actor's action, and the critic's ∂Q/∂a at
+    it, have a positive dot product with ∂r/∂a, and the actor's mean |a|."""
+    agent = VectorisedDDPG("reacher/PixelPlanarReacher-v0", saved["hyperparameters"], seed=0)
+    agent.load_state_dict(saved)
+    actor, critic = agent.actor_cpu(), agent.critic_cpu()
+    rng, renderer, rows = np.random.default_rng(5), FastRenderer(64), []
+    for low, high in DISTANCE_BANDS:
+        angles, targets = states_at_distance(states, low, high, rng)
+        rises = reward_gradient(angles, targets)
+        frames = torch.as_tensor(renderer.render(angles, targets)[..., None])
+        with torch.no_grad():
+            action = actor(frames).clamp(-1, 1)
+        action.requires_grad_(True)
+        critic(frames, action).sum().backward()
+        rows.append({"distance": f"{low:.2f}–{high:.2f}",
+                     "actor along ∂r/∂a": float(((action.detach().numpy() * rises).sum(1) > 0).mean()),
+                     "critic along ∂r/∂a": float(((action.grad.numpy() * rises).sum(1) > 0).mean()),
+                     "actor mean |a|": float(action.detach().abs().mean())})
+    return rows
 
 
 def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tuple) -> dict:
@@ -90,6 +145,9 @@ def main() -> None:
         encoder.load_state_dict(saved["encoder"])
         gripper, target = probe_error(encode(encoder.eval(), test[0]), test[1])
         print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}", flush=True)
+        for row in direction_by_distance(saved):
+            print("  " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()),
+                  flush=True)
     if args.checkpoint:
         return
     print(f"supervised ceiling after {args.steps} steps of 128 frames (one thread)")
