@@ -55,6 +55,21 @@ def test_set_reads_json_else_text_and_names_a_value_that_is_not_json_where_text_
         parse_settings(["reference_episodes"])
 
 
+def test_profile_settings_read_back_through_parse_settings_to_the_same_profile():
+    import shlex
+
+    from reacher.profiles import parse_settings, profile_forms, profile_settings
+
+    assert profile_settings(get_profile("full")) == []
+    changed = get_profile("full", parallel_schedule="processes", physical_runs=7, unasked_core_hours=0.5,
+                          ladder_steps=(10, 20, 30))
+    items = profile_settings(changed)
+    assert len(items) == 4 and "'ladder_steps=[10,20,30]'" in items
+    line = shlex.split(" ".join(items))  # what a shell hands the command line
+    assert get_profile("full", **parse_settings(line, profile_forms(changed))) == changed
+    assert not any(item.startswith("unasked") for item in profile_settings(changed, frozenset({"unasked_core_hours"})))
+
+
 def test_the_notebook_command_lines_json_forms_cover_every_parameter_that_takes_no_text():
     from reacher.reporting.notebooks import NOT_TEXT, PARAMETER_FORMS
 

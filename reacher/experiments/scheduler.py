@@ -4,8 +4,6 @@ resumable, within a cost limit."""
 from __future__ import annotations
 
 import concurrent.futures as futures
-import dataclasses
-import json
 import math
 import os
 import signal
@@ -20,7 +18,7 @@ from reacher.experiments.ray_backend import run_on_ray
 from reacher.experiments.records import RunRecord, read_record
 from reacher.experiments.runs import RunSpec, experiment, readiness, run_specs
 from reacher.learning.algorithms.workers import worker_context
-from reacher.profiles import Profile, as_profile, get_profile
+from reacher.profiles import Profile, as_profile, profile_settings
 
 
 POOL_PRELOAD = ("reacher.experiments.execution",)
@@ -204,10 +202,7 @@ def _affordable(pending: list[RunSpec], profile: Profile, limit: float) -> list[
             lines.append(f"  {name}: {n} run{'s' * (n > 1)}, "
                          + (f"≈ {n * hours:.1f} core-hours" if not math.isnan(hours) else "cost not measured"))
         # the settings that make these runs' keys go on the command line (a run asked for by name has no limit)
-        named = get_profile(profile.name)
-        settings = "".join(f" --set {f.name}={v if isinstance(v := getattr(profile, f.name), str) else json.dumps(v)}"
-                           for f in dataclasses.fields(profile) if f.name != "unasked_core_hours"
-                           and getattr(profile, f.name) != getattr(named, f.name))
+        settings = "".join(f" --set {item}" for item in profile_settings(profile, frozenset({"unasked_core_hours"})))
         print(f"not computed at profile {profile.name!r} (a notebook starts at most {limit:g} estimated core-hours "
               f"by itself):\n" + "\n".join(lines) + f"\nstart them by name: python -m reacher.experiments run "
               f"{' '.join(dict.fromkeys(s.experiment.name for s in left))} --profile {profile.name}{settings}",

@@ -14,10 +14,12 @@ from reacher.profiles.hyperparameters import (
 )
 from reacher.profiles.profile import (
     LADDER_RUNGS, PROFILES, SCALES, Profile, as_profile, get_profile, parse_settings, profile_forms,
+    profile_settings,
 )
 
 __all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "LADDER_RUNGS", "PIXEL_LEARNER",
            "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
            "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "as_profile", "checked_replace",
-           "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings", "profile_forms"]
+           "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings", "profile_forms",
+           "profile_settings"]

@@ -10,8 +10,9 @@ a profile by name and may override any single number of it::
 
 from __future__ import annotations
 
-import math
 import json
+import math
+import shlex
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -283,6 +284,29 @@ def parse_settings(items: list[str], not_text: Mapping[str, str] | None = None) 
                                  f"expected {not_text[name]}") from None
             settings[name] = value
     return settings
+
+
+def profile_settings(profile: Profile, leave_out: frozenset[str] = frozenset()) -> list[str]:
+    """The ``NAME=VALUE`` items of ``--set``, shell-quoted, that turn the profile of ``profile``'s name
+    into ``profile``: the inverse of :func:`parse_settings`, fields in ``leave_out`` left out."""
+    named, items = PROFILES[profile.name], []
+    for field in fields(profile):
+        value = getattr(profile, field.name)
+        if field.name in leave_out or value == getattr(named, field.name):
+            continue
+        # text goes as it is, unless it would read back as JSON (the text "5" is not the number 5)
+        as_text = isinstance(value, str) and not _reads_as_json(value)
+        text = value if as_text else json.dumps(value, separators=(",", ":"))
+        items.append(shlex.quote(f"{field.name}={text}"))
+    return items
+
+
+def _reads_as_json(text: str) -> bool:
+    try:
+        json.loads(text)
+    except json.JSONDecodeError:
+        return False
+    return True
 
 
 def profile_forms(profile: Profile) -> dict[str, str]:
