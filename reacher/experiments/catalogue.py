@@ -8,7 +8,9 @@ from typing import Any
 
 from reacher.experiments.methods import DART, ENCODED, PIXELS, PLANAR, method_of
 from reacher.learning.algorithms import THESIS_ALGORITHMS
-from reacher.profiles import LADDER_RUNGS, PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile
+from reacher.profiles import (
+    FINE_KEYPOINT_MAPS, LADDER_RUNGS, PIXEL_LEARNER, VECTOR_LEARNER, VECTOR_PIXEL_LEARNER, Profile,
+)
 
 
 MUJOCO = "Reacher-v5"
@@ -204,6 +206,11 @@ for _method, _label in SHARED_ENDTOEND.items():
 EXPERIMENTS["endtoend_vectorised_ddpg_utd4"] = Experiment(
     "endtoend_vectorised_ddpg_utd4", "end-to-end vectorised DDPG (32 arms, keypoint encoder, 4 updates a vector step)",
     "vectorised_ddpg", PIXELS, PIXEL_BEYOND, hyperparameters=tuple(VECTOR_PIXEL_LEARNER.items()), budget="pixel_vector")
+EXPERIMENTS["endtoend_vectorised_ddpg_fine"] = Experiment(
+    "endtoend_vectorised_ddpg_fine",
+    "end-to-end vectorised DDPG (32 arms, keypoints on finer maps, 4 updates a vector step)",
+    "vectorised_ddpg", PIXELS, PIXEL_BEYOND, budget="pixel_vector",
+    hyperparameters=tuple({**VECTOR_PIXEL_LEARNER, "conv_layers": FINE_KEYPOINT_MAPS}.items()))
 # the learner's first values (2 updates a vector step), its records kept under their key and their label
 EXPERIMENTS["endtoend_vectorised_ddpg"] = Experiment(
     "endtoend_vectorised_ddpg", "end-to-end vectorised DDPG (32 arms, keypoint encoder)",

@@ -8,7 +8,7 @@ Pickled state models name ``reacher.profiles.StateModelConfig``: it stays import
 """
 
 from reacher.profiles.hyperparameters import (
-    ADDED_HYPERPARAMETERS, CHOICES, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
+    ADDED_HYPERPARAMETERS, CHOICES, FINE_KEYPOINT_MAPS, HYPERPARAMETER_SOURCES, THESIS_HYPERPARAMETERS, Hyperparameters,
     PIXEL_LEARNER, PIXEL_LEARNER_SOURCES, VECTOR_LEARNER, VECTOR_LEARNER_SOURCES, VECTOR_PIXEL_LEARNER,
     StateModelConfig, checked_replace, get_hyperparameters, key_hyperparameters,
 )
@@ -17,7 +17,8 @@ from reacher.profiles.profile import (
     profile_settings,
 )
 
-__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "HYPERPARAMETER_SOURCES", "LADDER_RUNGS", "PIXEL_LEARNER",
+__all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "FINE_KEYPOINT_MAPS", "HYPERPARAMETER_SOURCES", "LADDER_RUNGS",
+           "PIXEL_LEARNER",
            "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
            "SCALES", "THESIS_HYPERPARAMETERS",
            "Hyperparameters", "Profile", "StateModelConfig", "as_profile", "checked_replace",

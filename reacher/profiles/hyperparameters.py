@@ -347,6 +347,13 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
 }
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
+FINE_KEYPOINT_MAPS: tuple[tuple[int, int, int], ...] = ((16, 4, 2), (16, 3, 1))
+"""The keypoint encoder's second layer at stride 1: 29×29 maps instead of 15×15. Its failures sit next
+to the target, where the success radius is 3.2 pixels, and finer maps localise better: its supervised
+ceiling (bench/bench_encoder_localisation.py, 2 000 steps) is 0.046 / 0.0097 RMSE for gripper / target
+against 0.076 / 0.017, at 1.66× the CPU time. Seed 0, 4 updates a vector step: 34 % / 679 mean steps at
+50 000 steps and 58 % / 450 at 100 000, against 31 % / 718 and 47 % / 554, at 1.65× the time."""
+
 VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
     "updates_per_step": "measured on this CPU; FastTD3 2–8; from frames 4, measured against 2 and 8 (seed 0, "
