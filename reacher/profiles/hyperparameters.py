@@ -331,7 +331,7 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
     # read by the heads as they are (seed 0 at 150 000 steps, 4×4 patches at stride 4: without the trunk and
     # at lr 1e-3 33 % success / 689 mean steps, with it at 3e-4 30 % / 736)
     "encoder": "shared", "centred_input": True, "trunk_features": 0,
-    # overlapping 4×4 patches at stride 2, then 3×3 at stride 2 (16×16 maps), softmax starting sharp:
+    # overlapping 4×4 patches at stride 2, then 3×3 at stride 2 (17×17 maps), softmax starting sharp:
     # with the spatial autoencoder's loss, seed 0 at 150 000 steps: 47 % / 558, against 39 % / 653 with
     # 4×4 patches at stride 4 and a softmax starting at 1; its supervised ceiling 0.076 / 0.017 against 0.141 / 0.116.
     # 32 channels a layer (ceiling 0.056 / 0.010) took 2.0–2.4× the time and learnt no faster: seed 0, 4 updates,
@@ -348,7 +348,7 @@ VECTOR_PIXEL_LEARNER: dict[str, Any] = {
 """The vectorised learner from pixels: :data:`VECTOR_LEARNER` with a keypoint encoder."""
 
 FINE_KEYPOINT_MAPS: tuple[tuple[int, int, int], ...] = ((16, 4, 2), (16, 3, 1))
-"""The keypoint encoder's second layer at stride 1: 29×29 maps instead of 15×15. Its failures sit next
+"""The keypoint encoder's second layer at stride 1: 33×33 maps instead of 17×17. Its failures sit next
 to the target, where the success radius is 3.2 pixels, and finer maps localise better: its supervised
 ceiling (bench/bench_encoder_localisation.py, 2 000 steps) is 0.046 / 0.0097 RMSE for gripper / target
 against 0.076 / 0.017, at 1.66× the CPU time. Seed 0, 4 updates a vector step: 34 % / 679 mean steps at
@@ -374,7 +374,7 @@ VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "encoder": "DrQ-v2 (one encoder trained by the critic), as the pixel learner",
     "centred_input": "DrQ-v2 (x/255 − 0.5)", "trunk_features": "measured here: none (0) against DrQ-v2's 50",
     "conv_layers": "measured here (bench/bench_encoder_localisation.py and seed 0 at 150 000 steps): overlapping 4×4 "
-                   "patches at stride 2, then 3×3 at stride 2: 16×16 maps; 16 channels against 32 (seed 0, 100 000 "
+                   "patches at stride 2, then 3×3 at stride 2: 17×17 maps; 16 channels against 32 (seed 0, 100 000 "
                    "steps)",
     "keypoint_temperature": "measured here (bench/bench_encoder_localisation.py): 0.05 against 1",
     "reconstruction_weight": "Finn et al. 2016's spatial autoencoder; 100 measured here against 0 and 20 (seed 0)",
