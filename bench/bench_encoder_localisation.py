@@ -13,8 +13,15 @@ Two uses, one table each:
   and by the gripper's distance to the target, how often its actor's action and its critic's
   ∂Q/∂a (at that action) point the way the reward rises (∂r/∂a at a = 0, through the kinematics).
   On the 4-update learner's seed 0 at 200 000 steps the actor agreed in 0.93 of the states 0.4 or
-  more from the target and in 0.69 of those 0.10–0.15 away (the critic 0.79 and 0.61): its failed
-  test episodes hover 0.1–0.2 off the target.
+  more from the target and in 0.69 of those 0.10–0.15 away (the critic 0.79 and 0.61). Then the
+  actor on 100 test episodes: how many it reaches, how close the others came, and how many stalled
+  (their last 200 steps within 0.2 of the target); and how much of the gripper's dot the target
+  star, drawn over the arm, covers at each distance (0.17 at 0.10, 0.08 at 0.12, 0.02 at 0.15).
+  That learner (seed 0, 200 000 steps) reached 67 of 100; its 33 failures came to 0.156 (median)
+  and 15 stalled. On finer maps (``FINE_KEYPOINT_MAPS``, seed 0 at 247 680 steps) the probe's
+  gripper RMSE halves (0.086 against 0.168) and the actor agrees more in every band (0.80 at
+  0.10–0.15, 0.93–0.96 further), yet it reached 59: its 41 failures came to 0.122 (median) and 34
+  stalled, just outside the 0.1 radius, where the star hides little of the gripper.
 
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
@@ -31,6 +38,7 @@ import torch
 from reacher.envs.kinematics import (
     MAX_DISTANCE_CHANGE, REACH, STEP_ANGLE, forward_kinematics, gripper_distance, sample_starts,
 )
+from reacher.envs.planar import PlanarReacherEnv
 from reacher.envs.planar_rendering import FastRenderer
 from reacher.envs.task import reach_reward
 from reacher.learning.algorithms.vectorised_ddpg import VectorisedDDPG
@@ -91,12 +99,9 @@ def reward_gradient(angles: np.ndarray, targets: np.ndarray, eps: float = 1e-3) 
     return np.stack([(reward(e) - reward(-e)) / (2 * eps) for e in (np.array([eps, 0.0]), np.array([0.0, eps]))], 1)
 
 
-def direction_by_distance(saved: dict, states: int = 400) -> list[dict]:
+def direction_by_distance(actor: torch.nn.Module, critic: torch.nn.Module, states: int = 400) -> list[dict]:
     """Per distance band: the share of states where the actor's action, and the critic's ∂Q/∂a at
     it, have a positive dot product with ∂r/∂a, and the actor's mean |a|."""
-    agent = VectorisedDDPG("reacher/PixelPlanarReacher-v0", saved["hyperparameters"], seed=0)
-    agent.load_state_dict(saved)
-    actor, critic = agent.actor_cpu(), agent.critic_cpu()
     rng, renderer, rows = np.random.default_rng(5), FastRenderer(64), []
     for low, high in DISTANCE_BANDS:
         angles, targets = states_at_distance(states, low, high, rng)
@@ -111,6 +116,47 @@ def direction_by_distance(saved: dict, states: int = 400) -> list[dict]:
                      "critic along ∂r/∂a": float(((action.grad.numpy() * rises).sum(1) > 0).mean()),
                      "actor mean |a|": float(action.detach().abs().mean())})
     return rows
+
+
+def where_tests_end(actor: torch.nn.Module, episodes: int = 100, seed: int = 1_000_000) -> dict:
+    """The actor on the pixel reacher's test episodes (seeds ``seed + i``): how many it reaches, and
+    for the others how close the gripper came, where it ended, and the share that spent their last
+    200 steps within 0.2 of the target (stalled next to it, not lost)."""
+    env, closest, last, stalled = PlanarReacherEnv(observation="pixels"), [], [], []
+    for i in range(episodes):
+        frame, _ = env.reset(seed=seed + i)
+        distances, reached = [], False
+        while not reached and len(distances) < env.max_episode_steps:
+            with torch.no_grad():
+                action = actor(torch.as_tensor(frame)).clamp(-1, 1).numpy()
+            frame, _, reached, _, _ = env.step(action)
+            distances.append(float(gripper_distance(env._angles, env._target)))
+        if not reached:
+            closest.append(min(distances))
+            last.append(distances[-1])
+            stalled.append(max(distances[-200:]) < 0.2)
+    return {"reached": episodes - len(closest), "failed": len(closest),
+            "closest (median, 10–90 %)": np.percentile(closest, [50, 10, 90]) if closest else [],
+            "last (median)": float(np.median(last)) if last else np.nan, "stalled within 0.2": int(sum(stalled))}
+
+
+def gripper_covered(distances: tuple[float, ...] = (0.05, 0.10, 0.12, 0.15, 0.20), arms: int = 400) -> dict:
+    """The share of the gripper dot's white pixels that the target star (drawn over the arm) covers,
+    with the target ``distance`` from the gripper in a random direction."""
+    rng, renderer = np.random.default_rng(0), FastRenderer(64)
+    angles = rng.uniform(-np.pi, np.pi, (arms, 2))
+    _, gripper = forward_kinematics(angles)
+    alone = renderer.render(angles, np.full((arms, 2), 5.0)).astype(float)  # the target off the frame
+    rows, cols = np.mgrid[0:64, 0:64] + 0.5
+    dot = np.hypot(cols - (gripper[:, :1, None] + 1) * 32, rows - (1 - gripper[:, 1:, None]) * 32) < 2.5
+    dot &= alone > 200
+    shares = {}
+    for distance in distances:
+        direction = rng.uniform(-np.pi, np.pi, arms)
+        target = gripper + distance * np.stack([np.cos(direction), np.sin(direction)], 1)
+        covered = (renderer.render(angles, target).astype(float) < 200) & dot
+        shares[distance] = float(covered.sum() / dot.sum())
+    return shares
 
 
 def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tuple) -> dict:
@@ -146,10 +192,18 @@ def main() -> None:
         encoder.load_state_dict(saved["encoder"])
         gripper, target = probe_error(encode(encoder.eval(), test[0]), test[1])
         print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}", flush=True)
-        for row in direction_by_distance(saved):
+        agent = VectorisedDDPG("reacher/PixelPlanarReacher-v0", hp, seed=0)
+        agent.load_state_dict(saved)
+        actor = agent.actor_cpu()
+        for row in direction_by_distance(actor, agent.critic_cpu()):
             print("  " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()),
                   flush=True)
+        ends = where_tests_end(actor)
+        print("  test episodes: " + ", ".join(f"{k} {np.round(v, 3).tolist() if isinstance(v, np.ndarray) else v}"
+                                             for k, v in ends.items()), flush=True)
     if args.checkpoint:
+        print("the star covers this share of the gripper's dot, by distance: "
+              + ", ".join(f"{d:.2f}: {share:.2f}" for d, share in gripper_covered().items()))
         return
     print(f"supervised ceiling after {args.steps} steps of 128 frames (one thread)")
     for name, layers in ARCHITECTURES.items():
