@@ -18,9 +18,7 @@ from reacher.profiles.profile import (
 )
 
 __all__ = ["ADDED_HYPERPARAMETERS", "CHOICES", "FINE_KEYPOINT_MAPS", "HYPERPARAMETER_SOURCES", "LADDER_RUNGS",
-           "PIXEL_LEARNER",
-           "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES", "VECTOR_PIXEL_LEARNER", "PROFILES",
-           "SCALES", "THESIS_HYPERPARAMETERS",
-           "Hyperparameters", "Profile", "StateModelConfig", "as_profile", "checked_replace",
-           "get_hyperparameters", "get_profile", "key_hyperparameters", "parse_settings", "profile_forms",
-           "profile_settings"]
+           "PIXEL_LEARNER", "PIXEL_LEARNER_SOURCES", "VECTOR_LEARNER", "VECTOR_LEARNER_SOURCES",
+           "VECTOR_PIXEL_LEARNER", "PROFILES", "SCALES", "THESIS_HYPERPARAMETERS", "Hyperparameters", "Profile",
+           "StateModelConfig", "as_profile", "checked_replace", "get_hyperparameters", "get_profile",
+           "key_hyperparameters", "parse_settings", "profile_forms", "profile_settings"]
