@@ -352,7 +352,10 @@ FINE_KEYPOINT_MAPS: tuple[tuple[int, int, int], ...] = ((16, 4, 2), (16, 3, 1))
 to the target, where the success radius is 3.2 pixels, and finer maps localise better: its supervised
 ceiling (bench/bench_encoder_localisation.py, 2 000 steps) is 0.046 / 0.0097 RMSE for gripper / target
 against 0.076 / 0.017, at 1.66× the CPU time. Seed 0, 4 updates a vector step: 34 % / 679 mean steps at
-50 000 steps and 58 % / 450 at 100 000, against 31 % / 718 and 47 % / 554, at 1.65× the time."""
+50 000 steps and 58 % / 450 at 100 000, against 31 % / 718 and 47 % / 554, at 1.65× the time. Then it
+stopped gaining: 59 % / 437 at 247 680 steps, against the 17×17 learner's 67 % / 362 at 200 000, though
+its probe error halved and its actor agreed with ∂r/∂a more at every distance; 34 of its 41 failures
+stall just outside the success radius (bench/bench_encoder_localisation.py --checkpoint)."""
 
 VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
