@@ -353,9 +353,10 @@ to the target, where the success radius is 3.2 pixels, and finer maps localise b
 ceiling (bench/bench_encoder_localisation.py, 2 000 steps) is 0.046 / 0.0097 RMSE for gripper / target
 against 0.076 / 0.017, at 1.66× the CPU time. Seed 0, 4 updates a vector step: 34 % / 679 mean steps at
 50 000 steps and 58 % / 450 at 100 000, against 31 % / 718 and 47 % / 554, at 1.65× the time. Then it
-stopped gaining: 59 % / 437 at 247 680 steps, against the 17×17 learner's 67 % / 362 at 200 000, though
-its probe error halved and its actor agreed with ∂r/∂a more at every distance; 34 of its 41 failures
-stall just outside the success radius (bench/bench_encoder_localisation.py --checkpoint)."""
+stalled: 59 % / 437 at 247 680 steps, against the 17×17 learner's 67 % / 362 at 200 000, though its probe
+error halved and its actor agreed with ∂r/∂a more at every distance; 34 of its 41 failures stall just
+outside the success radius (bench/bench_encoder_localisation.py --checkpoint). At 500 000 steps its
+record reads 79 % / 242.5, against the 17×17 learner's three seeds' 70.7 % / 330.5."""
 
 VECTOR_LEARNER_SOURCES: dict[str, str] = {
     "num_envs": "measured on this CPU (bench/bench_vectorised_ddpg.py); FastTD3 runs 128–4 096",
