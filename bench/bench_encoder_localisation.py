@@ -23,6 +23,16 @@ Two uses, one table each:
   0.10–0.15, 0.93–0.96 further), yet it reached 59: its 41 failures came to 0.122 (median) and 34
   stalled, just outside the 0.1 radius, where the star hides little of the gripper.
 
+Why they stall: most chatter. The finer-map learner's seed 1 at 199 424 steps reached 67; of its 23
+stalled failures 20 chattered (actions of 0.4 and more whose mean over the last 200 steps is about
+zero: a step there and a step back) and 3 stood. Its probe's gripper estimate travels 2.29 times
+the gripper's path along the smooth elbow sweeps (``sweep_path_ratio``): the keypoints wobble by
+fractions of a pixel as the arm moves, so next to the target the direction the actor reads can
+flip from one step to the next. Strided convolutions alias sub-pixel motion; trained supervised
+(2 000 steps, one core beside two runs) the finer maps' ratio is 1.95 (gripper RMSE 0.046, 262
+CPU-s), and with the first layer at stride 1 and the second at stride 2 (33×33 maps too) 1.81
+(gripper RMSE 0.031, 409 CPU-s).
+
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
 
@@ -50,7 +60,8 @@ DISTANCE_BANDS = ((0.10, 0.15), (0.15, 0.25), (0.25, 0.4), (0.4, 0.8), (0.8, 1.8
 ARCHITECTURES = {
     "16 4×4 /4, 16 3×3 /1": ((16, 4, 4), (16, 3, 1)),
     "16 4×4 /2, 16 3×3 /2 (VECTOR_PIXEL_LEARNER)": ((16, 4, 2), (16, 3, 2)),
-    "16 4×4 /2, 16 3×3 /1": ((16, 4, 2), (16, 3, 1)),
+    "16 4×4 /2, 16 3×3 /1 (FINE_KEYPOINT_MAPS)": ((16, 4, 2), (16, 3, 1)),
+    "16 4×4 /1, 16 3×3 /2": ((16, 4, 1), (16, 3, 2)),
     "32 4×4 /2, 32 3×3 /2": ((32, 4, 2), (32, 3, 2)),
 }
 TEMPERATURES = (1.0, 0.05)
@@ -121,23 +132,57 @@ def direction_by_distance(actor: torch.nn.Module, critic: torch.nn.Module, state
 def where_tests_end(actor: torch.nn.Module, episodes: int = 100, seed: int = 1_000_000) -> dict:
     """The actor on the pixel reacher's test episodes (seeds ``seed + i``): how many it reaches, and
     for the others how close the gripper came, where it ended, and the share that spent their last
-    200 steps within 0.2 of the target (stalled next to it, not lost)."""
-    env, closest, last, stalled = PlanarReacherEnv(observation="pixels"), [], [], []
+    200 steps within 0.2 of the target (stalled next to it, not lost). A stalled arm *chatters*
+    when its actions there are large but cancel (mean |a| > 0.1, |mean a| < a tenth of it: it
+    steps back and forth) and *stands* when they are small (mean |a| ≤ 0.1)."""
+    env, closest, last, stalled, chattering, standing = PlanarReacherEnv(observation="pixels"), [], [], 0, 0, 0
     for i in range(episodes):
         frame, _ = env.reset(seed=seed + i)
-        distances, reached = [], False
+        distances, actions, reached = [], [], False
         while not reached and len(distances) < env.max_episode_steps:
             with torch.no_grad():
                 action = actor(torch.as_tensor(frame)).clamp(-1, 1).numpy()
             frame, _, reached, _, _ = env.step(action)
             distances.append(float(gripper_distance(env._angles, env._target)))
+            actions.append(action)
         if not reached:
             closest.append(min(distances))
             last.append(distances[-1])
-            stalled.append(max(distances[-200:]) < 0.2)
+            if max(distances[-200:]) < 0.2:
+                stalled += 1
+                size, net = np.abs(actions[-200:]).mean(), np.linalg.norm(np.mean(actions[-200:], axis=0))
+                chattering += int(size > 0.1 and net < 0.1 * size)
+                standing += int(size <= 0.1)
     return {"reached": episodes - len(closest), "failed": len(closest),
             "closest (median, 10–90 %)": np.percentile(closest, [50, 10, 90]) if closest else [],
-            "last (median)": float(np.median(last)) if last else np.nan, "stalled within 0.2": int(sum(stalled))}
+            "last (median)": float(np.median(last)) if last else np.nan, "stalled within 0.2": stalled,
+            "of them chattering": chattering, "standing": standing}
+
+
+def elbow_sweeps(arms: int = 20, seed: int = 3) -> list[tuple[torch.Tensor, np.ndarray]]:
+    """For ``arms`` random arms and targets: frames of the elbow turning 12° in 0.1° steps (the
+    gripper moves 0.094 in 120 steps of under a twentieth of a pixel), and the gripper's positions."""
+    rng, renderer, turns = np.random.default_rng(seed), FastRenderer(64), np.radians(np.arange(0, 12, 0.1))
+    sweeps = []
+    for _ in range(arms):
+        start, target = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-0.5, 0.5, (1, 2))
+        angles = np.stack([np.full_like(turns, start[0]), start[1] + turns], 1)
+        frames = renderer.render(angles, np.repeat(target, len(angles), 0))[..., None]
+        sweeps.append((torch.as_tensor(frames), forward_kinematics(angles)[1]))
+    return sweeps
+
+
+def sweep_path_ratio(encoder: torch.nn.Module, test: tuple, sweeps: list) -> float:
+    """How much the linear probe's gripper estimate wanders while the gripper moves smoothly: the
+    median over ``sweeps`` of its path length over the gripper's (1: as smooth as the gripper)."""
+    design = np.concatenate([encode(encoder, test[0]), np.ones((len(test[1]), 1))], 1)
+    weights = np.linalg.lstsq(design[:1500], test[1][:1500], rcond=None)[0][:, :2]
+    ratios = []
+    for frames, gripper in sweeps:
+        estimate = np.concatenate([encode(encoder, frames), np.ones((len(frames), 1))], 1) @ weights
+        ratios.append(np.linalg.norm(np.diff(estimate, axis=0), axis=1).sum()
+                      / np.linalg.norm(np.diff(gripper, axis=0), axis=1).sum())
+    return float(np.median(ratios))
 
 
 def gripper_covered(distances: tuple[float, ...] = (0.05, 0.10, 0.12, 0.15, 0.20), arms: int = 400) -> dict:
@@ -159,7 +204,7 @@ def gripper_covered(distances: tuple[float, ...] = (0.05, 0.10, 0.12, 0.15, 0.20
     return shares
 
 
-def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tuple) -> dict:
+def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tuple, sweeps: list) -> dict:
     torch.manual_seed(0)
     encoder = KeypointFront((64, 64, 1), layers, centred=True, temperature=temperature)
     spread = float(encode(encoder, test[0]).std(0).mean())
@@ -172,10 +217,11 @@ def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tupl
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
+    cpu = time.process_time() - started
     gripper, target = probe_error(encode(encoder, test[0]), test[1])
     return {"spread at the start": spread, "gripper RMSE": gripper, "target RMSE": target,
-            "temperature at the end": float(encoder.log_temperature.detach().exp()),
-            "CPU s": time.process_time() - started}
+            "sweep path ratio": sweep_path_ratio(encoder, test, sweeps),
+            "temperature at the end": float(encoder.log_temperature.detach().exp()), "CPU s": cpu}
 
 
 def main() -> None:
@@ -184,14 +230,15 @@ def main() -> None:
     parser.add_argument("--checkpoint", nargs="*", default=[], type=Path)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    test = frames_and_positions(2000, 99)
+    test, sweeps = frames_and_positions(2000, 99), elbow_sweeps()
     for path in args.checkpoint:
         saved = load_checkpoint(path)
         hp = saved["hyperparameters"]
         encoder = conv_front((64, 64, 1), hp)
         encoder.load_state_dict(saved["encoder"])
         gripper, target = probe_error(encode(encoder.eval(), test[0]), test[1])
-        print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}", flush=True)
+        print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}, "
+              f"sweep path ratio {sweep_path_ratio(encoder, test, sweeps):.2f}", flush=True)
         agent = VectorisedDDPG("reacher/PixelPlanarReacher-v0", hp, seed=0)
         agent.load_state_dict(saved)
         actor = agent.actor_cpu()
@@ -208,7 +255,7 @@ def main() -> None:
     print(f"supervised ceiling after {args.steps} steps of 128 frames (one thread)")
     for name, layers in ARCHITECTURES.items():
         for temperature in TEMPERATURES:
-            row = supervised_ceiling(layers, temperature, args.steps, test)
+            row = supervised_ceiling(layers, temperature, args.steps, test, sweeps)
             print(f"{name}, temperature {temperature:g}: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()),
                   flush=True)
 
