@@ -31,7 +31,10 @@ fractions of a pixel as the arm moves, so next to the target the direction the a
 flip from one step to the next. Strided convolutions alias sub-pixel motion; trained supervised
 (2 000 steps, one core beside two runs) the finer maps' ratio is 1.95 (gripper RMSE 0.046, 262
 CPU-s), and with the first layer at stride 1 and the second at stride 2 (33×33 maps too) 1.81
-(gripper RMSE 0.031, 409 CPU-s).
+(gripper RMSE 0.031, 409 CPU-s). As the vectorised learner's encoder (seed 0, 4 updates a vector
+step) that stack reached 53 % / 503.6 mean steps at 50 000 steps, against the finer maps' 34 % / 679
+and the 17×17 maps' 31 % / 718 on the same test episodes, at 2.8 times the finer maps' time (2 091 s,
+beside another run).
 
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
