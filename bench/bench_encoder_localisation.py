@@ -33,8 +33,8 @@ flip from one step to the next. Strided convolutions alias sub-pixel motion; tra
 CPU-s), and with the first layer at stride 1 and the second at stride 2 (33×33 maps too) 1.81
 (gripper RMSE 0.031, 409 CPU-s). As the vectorised learner's encoder (seed 0, 4 updates a vector
 step) that stack reached 53 % / 503.6 mean steps at 50 000 steps, against the finer maps' 34 % / 679
-and the 17×17 maps' 31 % / 718 on the same test episodes, at 2.8 times the finer maps' time (2 091 s,
-beside another run).
+and the 17×17 maps' 31 % / 718 on the same test episodes, at about 2.8 times the finer maps' time a
+step (2 091 s to 50 000 steps against 1 485 s to 100 000, each beside another run).
 
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
