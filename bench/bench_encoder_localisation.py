@@ -34,7 +34,9 @@ CPU-s), and with the first layer at stride 1 and the second at stride 2 (33×33 
 (gripper RMSE 0.031, 409 CPU-s). As the vectorised learner's encoder (seed 0, 4 updates a vector
 step) that stack reached 53 % / 503.6 mean steps at 50 000 steps, against the finer maps' 34 % / 679
 and the 17×17 maps' 31 % / 718 on the same test episodes, at about 2.8 times the finer maps' time a
-step (2 091 s to 50 000 steps against 1 485 s to 100 000, each beside another run).
+step (2 091 s to 50 000 steps against 1 485 s to 100 000, each beside another run). With 8 channels
+in that first layer (supervised: gripper RMSE 0.034, ratio 1.81, 278 CPU-s) it reached 30 % / 726.8
+at 50 000 steps (1 082 s): no gain. Single-seed probes on 100 episodes (a standard error of ~5 points).
 
     .venv/bin/python bench/bench_encoder_localisation.py [--steps 2000] [--checkpoint PATH ...]
 """
