@@ -79,11 +79,18 @@ def frames_and_positions(count: int, seed: int) -> tuple[torch.Tensor, np.ndarra
     return torch.as_tensor(FastRenderer(64).render(angles, target)[..., None]), np.concatenate([gripper, target], 1)
 
 
+def with_bias(features: np.ndarray) -> np.ndarray:
+    return np.concatenate([features, np.ones((len(features), 1))], 1)
+
+
+def probe_weights(features: np.ndarray, positions: np.ndarray, fit: int = 1500) -> np.ndarray:
+    """The linear probe: least squares from ``features`` (and a bias) to positions, on the first ``fit`` rows."""
+    return np.linalg.lstsq(with_bias(features)[:fit], positions[:fit], rcond=None)[0]
+
+
 def probe_error(features: np.ndarray, positions: np.ndarray, fit: int = 1500) -> tuple[float, float]:
-    """RMSE (gripper, target) of a least-squares linear map of ``features``, fit on the first ``fit`` rows."""
-    design = np.concatenate([features, np.ones((len(features), 1))], 1)
-    weights = np.linalg.lstsq(design[:fit], positions[:fit], rcond=None)[0]
-    errors = (design[fit:] @ weights - positions[fit:]).reshape(-1, 2, 2)
+    """RMSE (gripper, target) of the linear probe on the rows after the first ``fit``."""
+    errors = (with_bias(features)[fit:] @ probe_weights(features, positions, fit) - positions[fit:]).reshape(-1, 2, 2)
     gripper, target = np.sqrt((errors ** 2).sum(-1).mean(0))
     return float(gripper), float(target)
 
@@ -177,14 +184,12 @@ def elbow_sweeps(arms: int = 20, seed: int = 3) -> list[tuple[torch.Tensor, np.n
     return sweeps
 
 
-def sweep_path_ratio(encoder: torch.nn.Module, test: tuple, sweeps: list) -> float:
-    """How much the linear probe's gripper estimate wanders while the gripper moves smoothly: the
-    median over ``sweeps`` of its path length over the gripper's (1: as smooth as the gripper)."""
-    design = np.concatenate([encode(encoder, test[0]), np.ones((len(test[1]), 1))], 1)
-    weights = np.linalg.lstsq(design[:1500], test[1][:1500], rcond=None)[0][:, :2]
+def sweep_path_ratio(encoder: torch.nn.Module, weights: np.ndarray, sweeps: list) -> float:
+    """How much the linear probe's (``weights``) gripper estimate wanders while the gripper moves
+    smoothly: the median over ``sweeps`` of its path length over the gripper's (1: as smooth)."""
     ratios = []
     for frames, gripper in sweeps:
-        estimate = np.concatenate([encode(encoder, frames), np.ones((len(frames), 1))], 1) @ weights
+        estimate = with_bias(encode(encoder, frames)) @ weights[:, :2]
         ratios.append(np.linalg.norm(np.diff(estimate, axis=0), axis=1).sum()
                       / np.linalg.norm(np.diff(gripper, axis=0), axis=1).sum())
     return float(np.median(ratios))
@@ -223,9 +228,10 @@ def supervised_ceiling(layers: tuple, temperature: float, steps: int, test: tupl
         loss.backward()
         optimiser.step()
     cpu = time.process_time() - started
-    gripper, target = probe_error(encode(encoder, test[0]), test[1])
+    features = encode(encoder, test[0])
+    gripper, target = probe_error(features, test[1])
     return {"spread at the start": spread, "gripper RMSE": gripper, "target RMSE": target,
-            "sweep path ratio": sweep_path_ratio(encoder, test, sweeps),
+            "sweep path ratio": sweep_path_ratio(encoder, probe_weights(features, test[1]), sweeps),
             "temperature at the end": float(encoder.log_temperature.detach().exp()), "CPU s": cpu}
 
 
@@ -241,9 +247,11 @@ def main() -> None:
         hp = saved["hyperparameters"]
         encoder = conv_front((64, 64, 1), hp)
         encoder.load_state_dict(saved["encoder"])
-        gripper, target = probe_error(encode(encoder.eval(), test[0]), test[1])
+        features = encode(encoder.eval(), test[0])
+        gripper, target = probe_error(features, test[1])
+        ratio = sweep_path_ratio(encoder, probe_weights(features, test[1]), sweeps)
         print(f"{path} at {saved['step']:,} steps: gripper RMSE {gripper:.3f}, target RMSE {target:.3f}, "
-              f"sweep path ratio {sweep_path_ratio(encoder, test, sweeps):.2f}", flush=True)
+              f"sweep path ratio {ratio:.2f}", flush=True)
         agent = VectorisedDDPG("reacher/PixelPlanarReacher-v0", hp, seed=0)
         agent.load_state_dict(saved)
         actor = agent.actor_cpu()
